@@ -1,0 +1,409 @@
+//! The core rigid-body algorithms: RNEA, gravity, nonlinear effects, CRBA, Cholesky,
+//! forward dynamics and forward kinematics.
+//!
+//! Each is a forward pass over the joints (index 0 the fixed root, gravity entering as the
+//! root's acceleration −g) and, where needed, a backward pass, as in Pinocchio's `rnea.hxx`.
+//! None allocates: every buffer lives in [`Data`].
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::data::{Data, check_vec};
+use crate::error::{DynError, Result};
+use crate::model::{JointKind, Model};
+use crate::spatial::{Force, Motion, Se3, Vec3, axis_rotation};
+
+/// The error for an internal size inconsistency (cannot happen once [`Data::check`] passed).
+#[inline]
+pub(crate) fn internal() -> DynError {
+    DynError::DimensionMismatch {
+        what: "data (inconsistent with model)",
+        expected: 0,
+        got: 0,
+    }
+}
+
+#[inline]
+pub(crate) fn at<T>(s: &[T], i: usize) -> Result<&T> {
+    s.get(i).ok_or_else(internal)
+}
+
+#[inline]
+pub(crate) fn at_mut<T>(s: &mut [T], i: usize) -> Result<&mut T> {
+    s.get_mut(i).ok_or_else(internal)
+}
+
+/// Placement of joint frame `i` in its parent's frame at joint coordinate `q`.
+#[inline]
+pub(crate) fn joint_placement(placement: &Se3, kind: &JointKind, q: f64) -> Se3 {
+    match kind {
+        JointKind::Revolute { axis } => {
+            let (s, c) = q.sin_cos();
+            Se3 {
+                rotation: placement.rotation * axis_rotation(axis, s, c),
+                translation: placement.translation,
+            }
+        }
+        JointKind::Prismatic { axis } => Se3 {
+            rotation: placement.rotation,
+            translation: placement.translation + placement.rotation * (axis * q),
+        },
+    }
+}
+
+/// The joint's motion subspace times a rate: `S·x` in the joint frame.
+#[inline]
+pub(crate) fn subspace(kind: &JointKind, x: f64) -> Motion {
+    match kind {
+        JointKind::Revolute { axis } => Motion {
+            angular: axis * x,
+            linear: Vec3::zeros(),
+        },
+        JointKind::Prismatic { axis } => Motion {
+            angular: Vec3::zeros(),
+            linear: axis * x,
+        },
+    }
+}
+
+/// `Sᵀ·f`: the joint's generalized force from a spatial force in the joint frame.
+#[inline]
+pub(crate) fn project(kind: &JointKind, f: &Force) -> f64 {
+    match kind {
+        JointKind::Revolute { axis } => axis.dot(&f.angular),
+        JointKind::Prismatic { axis } => axis.dot(&f.linear),
+    }
+}
+
+/// The root acceleration that makes gravity act on every body: `a₀ = −g` (linear part).
+#[inline]
+pub(crate) fn root_acceleration(model: &Model) -> Motion {
+    Motion {
+        angular: Vec3::zeros(),
+        linear: -model.gravity,
+    }
+}
+
+/// Update `data.li_m_i` for configuration `q` (already checked).
+#[inline]
+pub(crate) fn update_placements(model: &Model, data: &mut Data, q: &[f64]) {
+    for (((m, p), k), qi) in data
+        .li_m_i
+        .iter_mut()
+        .zip(&model.placements)
+        .zip(&model.kinds)
+        .skip(1)
+        .zip(q)
+    {
+        *m = joint_placement(p, k, *qi);
+    }
+}
+
+/// Recursive Newton–Euler inverse dynamics τ = M(q)q̈ + c(q, q̇) + g(q).
+///
+/// Forward pass (joint frames): `vᵢ = ⁱXλ vλ + Sᵢq̇ᵢ`, `aᵢ = ⁱXλ aλ + Sᵢq̈ᵢ + vᵢ × Sᵢq̇ᵢ`,
+/// `fᵢ = Iᵢaᵢ + vᵢ ×* Iᵢvᵢ`, with `a₀ = −g`; backward pass `τᵢ = Sᵢᵀfᵢ`, `fλ += λXᵢ* fᵢ`.
+/// This is τ_rnea of DESIGN §3 (the link-side rigid dynamics of eq. (1) of
+/// 000_daacad520e10b47d.txt). Writes `data.v`, `data.a`, `data.f`, `data.tau`.
+pub fn rnea<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+) -> Result<&'d DVector<f64>> {
+    data.check(model)?;
+    let nv = model.nv();
+    check_vec("q", q, nv)?;
+    check_vec("v", v, nv)?;
+    check_vec("a", a, nv)?;
+    rnea_unchecked(model, data, q, v, Some(a), true)?;
+    Ok(&data.tau)
+}
+
+/// RNEA without argument checks; `with_gravity = false` leaves gravity out.
+pub(crate) fn rnea_unchecked(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: Option<&[f64]>,
+    with_gravity: bool,
+) -> Result<()> {
+    update_placements(model, data, q);
+    *at_mut(&mut data.v, 0)? = Motion::ZERO;
+    *at_mut(&mut data.a, 0)? = if with_gravity {
+        root_acceleration(model)
+    } else {
+        Motion::ZERO
+    };
+    let nj = model.njoints();
+    for i in 1..nj {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let x = *at(&data.li_m_i, i)?;
+        let qd = *at(v, i - 1)?;
+        let qdd = match a {
+            Some(a) => *at(a, i - 1)?,
+            None => 0.0,
+        };
+        let vp = *at(&data.v, parent)?;
+        let ap = *at(&data.a, parent)?;
+        let sqd = subspace(kind, qd);
+        let vi = x.act_inv_motion(&vp).add(&sqd);
+        let ai = x
+            .act_inv_motion(&ap)
+            .add(&subspace(kind, qdd))
+            .add(&vi.cross(&sqd));
+        let inertia = at(&model.inertias, i)?;
+        let fi = inertia
+            .mul_motion(&ai)
+            .add(&vi.cross_force(&inertia.mul_motion(&vi)));
+        *at_mut(&mut data.v, i)? = vi;
+        *at_mut(&mut data.a, i)? = ai;
+        *at_mut(&mut data.f, i)? = fi;
+    }
+    for i in (1..nj).rev() {
+        let parent = *at(&model.parents, i)?;
+        let fi = *at(&data.f, i)?;
+        *at_mut(data.tau.as_mut_slice(), i - 1)? = project(at(&model.kinds, i)?, &fi);
+        if parent > 0 {
+            let x = at(&data.li_m_i, i)?;
+            at_mut(&mut data.f, parent)?.add_assign(&x.act_force(&fi));
+        }
+    }
+    Ok(())
+}
+
+/// Generalized gravity g(q) (RNEA at q̇ = q̈ = 0), the g(q) of eq. (1) of
+/// 000_daacad520e10b47d.txt. Writes `data.a`, `data.f`, `data.g`.
+pub fn gravity<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DVector<f64>> {
+    data.check(model)?;
+    check_vec("q", q, model.nv())?;
+    gravity_unchecked(model, data, q)?;
+    Ok(&data.g)
+}
+
+pub(crate) fn gravity_unchecked(model: &Model, data: &mut Data, q: &[f64]) -> Result<()> {
+    update_placements(model, data, q);
+    *at_mut(&mut data.a, 0)? = root_acceleration(model);
+    let nj = model.njoints();
+    for i in 1..nj {
+        let parent = *at(&model.parents, i)?;
+        let ai = at(&data.li_m_i, i)?.act_inv_motion(at(&data.a, parent)?);
+        *at_mut(&mut data.f, i)? = at(&model.inertias, i)?.mul_motion(&ai);
+        *at_mut(&mut data.a, i)? = ai;
+    }
+    for i in (1..nj).rev() {
+        let parent = *at(&model.parents, i)?;
+        let fi = *at(&data.f, i)?;
+        *at_mut(data.g.as_mut_slice(), i - 1)? = project(at(&model.kinds, i)?, &fi);
+        if parent > 0 {
+            let x = at(&data.li_m_i, i)?;
+            at_mut(&mut data.f, parent)?.add_assign(&x.act_force(&fi));
+        }
+    }
+    Ok(())
+}
+
+/// Nonlinear effects c(q, q̇) + g(q) = τ_rnea(q, q̇, 0). Writes `data.nle` (and the RNEA
+/// buffers).
+pub fn nonlinear_effects<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> Result<&'d DVector<f64>> {
+    data.check(model)?;
+    let nv = model.nv();
+    check_vec("q", q, nv)?;
+    check_vec("v", v, nv)?;
+    rnea_unchecked(model, data, q, v, None, true)?;
+    data.nle.copy_from(&data.tau);
+    Ok(&data.nle)
+}
+
+/// Coriolis and centrifugal torques c(q, q̇) = τ_rnea(q, q̇, 0) without gravity.
+/// Writes `data.nle` (here without g) and the RNEA buffers.
+pub fn coriolis<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> Result<&'d DVector<f64>> {
+    data.check(model)?;
+    let nv = model.nv();
+    check_vec("q", q, nv)?;
+    check_vec("v", v, nv)?;
+    rnea_unchecked(model, data, q, v, None, false)?;
+    data.nle.copy_from(&data.tau);
+    Ok(&data.nle)
+}
+
+/// Composite rigid-body algorithm: the joint-space mass matrix M(q) (both triangles filled).
+/// Writes `data.ycrb` and `data.m`.
+pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMatrix<f64>> {
+    data.check(model)?;
+    check_vec("q", q, model.nv())?;
+    crba_unchecked(model, data, q)?;
+    Ok(&data.m)
+}
+
+pub(crate) fn crba_unchecked(model: &Model, data: &mut Data, q: &[f64]) -> Result<()> {
+    update_placements(model, data, q);
+    data.ycrb.copy_from_slice(&model.inertias);
+    let nj = model.njoints();
+    let nv = model.nv();
+    for i in (1..nj).rev() {
+        let kind = at(&model.kinds, i)?;
+        let yi = *at(&data.ycrb, i)?;
+        // F = Yᵢ Sᵢ, then walk to the root transporting F.
+        let mut f = yi.mul_motion(&subspace(kind, 1.0));
+        let mi = data.m.as_mut_slice();
+        *at_mut(mi, (i - 1) * nv + (i - 1))? = project(kind, &f);
+        let mut j = i;
+        loop {
+            let parent = *at(&model.parents, j)?;
+            if parent == 0 {
+                break;
+            }
+            f = at(&data.li_m_i, j)?.act_force(&f);
+            j = parent;
+            let mij = project(at(&model.kinds, j)?, &f);
+            *at_mut(mi, (i - 1) * nv + (j - 1))? = mij;
+            *at_mut(mi, (j - 1) * nv + (i - 1))? = mij;
+        }
+        let parent = *at(&model.parents, i)?;
+        if parent > 0 {
+            let moved = at(&data.li_m_i, i)?.act_inertia(&yi);
+            let yp = at_mut(&mut data.ycrb, parent)?;
+            *yp = yp.add(&moved);
+        }
+    }
+    Ok(())
+}
+
+/// In-place Cholesky factorization M = L Lᵀ of `data.m` into `data.chol` (lower triangle;
+/// the strict upper triangle is set to zero). Call [`crba`] first.
+/// `Singular { what: "mass matrix" }` if M is not positive definite.
+pub fn cholesky<'d>(model: &Model, data: &'d mut Data) -> Result<&'d DMatrix<f64>> {
+    data.check(model)?;
+    cholesky_in_place(&data.m, &mut data.chol, "mass matrix")?;
+    Ok(&data.chol)
+}
+
+/// Cholesky factorization of the symmetric positive-definite `a` into `l` (both n × n,
+/// column-major), without allocating.
+pub fn cholesky_in_place(a: &DMatrix<f64>, l: &mut DMatrix<f64>, what: &'static str) -> Result<()> {
+    let n = a.nrows();
+    if a.ncols() != n || l.nrows() != n || l.ncols() != n {
+        return Err(DynError::DimensionMismatch {
+            what,
+            expected: n,
+            got: l.nrows(),
+        });
+    }
+    let scale = a.diagonal().amax().max(f64::MIN_POSITIVE);
+    let av = a.as_slice();
+    let lv = l.as_mut_slice();
+    lv.fill(0.0);
+    // Column-major: element (r, c) at c * n + r.
+    for j in 0..n {
+        let mut d = *at(av, j * n + j)?;
+        for k in 0..j {
+            let ljk = *at(lv, k * n + j)?;
+            d -= ljk * ljk;
+        }
+        if !(d > 1e-14 * scale) || !d.is_finite() {
+            return Err(DynError::Singular { what });
+        }
+        let ljj = d.sqrt();
+        *at_mut(lv, j * n + j)? = ljj;
+        for i in (j + 1)..n {
+            let mut s = *at(av, j * n + i)?;
+            for k in 0..j {
+                s -= *at(lv, k * n + i)? * *at(lv, k * n + j)?;
+            }
+            *at_mut(lv, j * n + i)? = s / ljj;
+        }
+    }
+    Ok(())
+}
+
+/// Solve L Lᵀ x = b in place (`b` overwritten by x) with a factor from [`cholesky_in_place`].
+pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) -> Result<()> {
+    let n = l.nrows();
+    if b.len() != n {
+        return Err(DynError::DimensionMismatch {
+            what: "right-hand side",
+            expected: n,
+            got: b.len(),
+        });
+    }
+    let lv = l.as_slice();
+    // Forward: L y = b.
+    for i in 0..n {
+        let mut s = *at(b, i)?;
+        for k in 0..i {
+            s -= *at(lv, k * n + i)? * *at(b, k)?;
+        }
+        *at_mut(b, i)? = s / *at(lv, i * n + i)?;
+    }
+    // Backward: Lᵀ x = y.
+    for i in (0..n).rev() {
+        let mut s = *at(b, i)?;
+        for k in (i + 1)..n {
+            s -= *at(lv, i * n + k)? * *at(b, k)?;
+        }
+        *at_mut(b, i)? = s / *at(lv, i * n + i)?;
+    }
+    Ok(())
+}
+
+/// Solve M x = b in place with the factor in `data.chol` (call [`crba`] and [`cholesky`] first).
+pub fn mass_solve_in_place(model: &Model, data: &Data, b: &mut [f64]) -> Result<()> {
+    data.check(model)?;
+    check_vec("b", b, model.nv())?;
+    cholesky_solve_in_place(&data.chol, b)
+}
+
+/// Forward dynamics q̈ = M(q)⁻¹(τ − c(q, q̇) − g(q)) (for the simulator), via RNEA, CRBA and
+/// an in-place Cholesky solve. Writes `data.ddq` (and the RNEA/CRBA buffers).
+pub fn forward_dynamics<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+) -> Result<&'d DVector<f64>> {
+    data.check(model)?;
+    let nv = model.nv();
+    check_vec("q", q, nv)?;
+    check_vec("v", v, nv)?;
+    check_vec("tau", tau, nv)?;
+    rnea_unchecked(model, data, q, v, None, true)?;
+    crba_unchecked(model, data, q)?;
+    cholesky_in_place(&data.m, &mut data.chol, "mass matrix")?;
+    for ((d, t), n) in data.ddq.iter_mut().zip(tau).zip(data.tau.iter()) {
+        *d = t - n;
+    }
+    cholesky_solve_in_place(&data.chol, data.ddq.as_mut_slice())?;
+    Ok(&data.ddq)
+}
+
+/// Forward kinematics: the world placement of every joint frame (`data.o_m_i`) and of every
+/// model frame (`data.o_m_f`, one per URDF link).
+pub fn forward_kinematics<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d [Se3]> {
+    data.check(model)?;
+    check_vec("q", q, model.nv())?;
+    update_placements(model, data, q);
+    *at_mut(&mut data.o_m_i, 0)? = Se3::IDENTITY;
+    for i in 1..model.njoints() {
+        let parent = *at(&model.parents, i)?;
+        let o = at(&data.o_m_i, parent)?.compose(at(&data.li_m_i, i)?);
+        *at_mut(&mut data.o_m_i, i)? = o;
+    }
+    for (of, frame) in data.o_m_f.iter_mut().zip(&model.frames) {
+        *of = at(&data.o_m_i, frame.parent_joint)?.compose(&frame.placement);
+    }
+    Ok(&data.o_m_f)
+}

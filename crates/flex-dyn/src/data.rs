@@ -1,0 +1,130 @@
+//! Preallocated workspace ([`Data`]) of the algorithms, and input checks.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::error::{DynError, Result};
+use crate::model::Model;
+use crate::spatial::{Force, Inertia, Motion, Se3};
+
+/// Every buffer the algorithms write, allocated once by [`Data::new`]. Algorithms take
+/// `(&Model, &mut Data, inputs…)`, write into the fields below and return a reference to the
+/// result. Per-joint arrays have `njoints = nv + 1` entries, entry 0 being the fixed root.
+#[derive(Debug, Clone)]
+pub struct Data {
+    pub(crate) nv: usize,
+    /// Placement of joint frame `i` in its parent joint frame at the last configuration.
+    pub li_m_i: Vec<Se3>,
+    /// Placement of joint frame `i` in the root (world) frame (set by
+    /// [`crate::forward_kinematics`]).
+    pub o_m_i: Vec<Se3>,
+    /// Placement of each model frame in the world frame (set by [`crate::forward_kinematics`]).
+    pub o_m_f: Vec<Se3>,
+    /// Spatial velocity of body `i`, in frame `i`.
+    pub v: Vec<Motion>,
+    /// Spatial acceleration of body `i` (gravity entering as root acceleration −g), in frame `i`.
+    pub a: Vec<Motion>,
+    /// Spatial force transmitted through joint `i` to body `i`'s subtree, in frame `i`.
+    pub f: Vec<Force>,
+    /// Joint torques of the last [`crate::rnea`] call (size `nv`).
+    pub tau: DVector<f64>,
+    /// Generalized gravity of the last [`crate::gravity`] call (size `nv`).
+    pub g: DVector<f64>,
+    /// Nonlinear effects c(q, v) + g(q) of the last [`crate::nonlinear_effects`] call (size `nv`).
+    pub nle: DVector<f64>,
+    /// Joint-space mass matrix of the last [`crate::crba`] call (`nv × nv`, both triangles).
+    pub m: DMatrix<f64>,
+    /// Lower Cholesky factor L (M = L Lᵀ) of the last [`crate::cholesky`] call (`nv × nv`).
+    pub chol: DMatrix<f64>,
+    /// Joint accelerations of the last [`crate::forward_dynamics`] call (size `nv`).
+    pub ddq: DVector<f64>,
+    /// Composite rigid-body inertias (CRBA), in frame `i`.
+    pub ycrb: Vec<Inertia>,
+    /// Time derivatives of the body velocities, `vd[i][k]` = k-th derivative (k = 0..=3) of
+    /// body `i`'s velocity components in frame `i` (high-order RNEA).
+    pub vd: Vec<[Motion; 4]>,
+    /// Gravity seen by body `i` and its time derivatives, `gd[i][k]`, k = 0..=2: the root
+    /// acceleration −g expressed in frame `i` (high-order RNEA and gravity derivatives).
+    pub gd: Vec<[Motion; 3]>,
+    /// Time derivatives of the body forces, `fd[i][k]`, k = 0..=2, in frame `i`.
+    pub fd: Vec<[Force; 3]>,
+    /// τ̇ of the last [`crate::rnea_derivatives`] call (size `nv`).
+    pub dtau: DVector<f64>,
+    /// τ̈ of the last [`crate::rnea_derivatives`] call (size `nv`).
+    pub ddtau: DVector<f64>,
+    /// ġ of the last [`crate::gravity_derivatives`] call (size `nv`).
+    pub dg: DVector<f64>,
+    /// g̈ of the last [`crate::gravity_derivatives`] call (size `nv`).
+    pub ddg: DVector<f64>,
+    /// Gravity Jacobian ∂g/∂q of the last [`crate::gravity_jacobian`] call (`nv × nv`).
+    pub dg_dq: DMatrix<f64>,
+    /// Scratch unit vector (size `nv`).
+    pub(crate) unit: DVector<f64>,
+}
+
+impl Data {
+    /// Allocate every buffer for `model`.
+    pub fn new(model: &Model) -> Self {
+        let nj = model.njoints();
+        let nv = model.nv();
+        Self {
+            nv,
+            li_m_i: vec![Se3::IDENTITY; nj],
+            o_m_i: vec![Se3::IDENTITY; nj],
+            o_m_f: vec![Se3::IDENTITY; model.frames().len()],
+            v: vec![Motion::ZERO; nj],
+            a: vec![Motion::ZERO; nj],
+            f: vec![Force::ZERO; nj],
+            tau: DVector::zeros(nv),
+            g: DVector::zeros(nv),
+            nle: DVector::zeros(nv),
+            m: DMatrix::zeros(nv, nv),
+            chol: DMatrix::zeros(nv, nv),
+            ddq: DVector::zeros(nv),
+            ycrb: vec![Inertia::ZERO; nj],
+            vd: vec![[Motion::ZERO; 4]; nj],
+            gd: vec![[Motion::ZERO; 3]; nj],
+            fd: vec![[Force::ZERO; 3]; nj],
+            dtau: DVector::zeros(nv),
+            ddtau: DVector::zeros(nv),
+            dg: DVector::zeros(nv),
+            ddg: DVector::zeros(nv),
+            dg_dq: DMatrix::zeros(nv, nv),
+            unit: DVector::zeros(nv),
+        }
+    }
+
+    /// Number of velocity coordinates this workspace was made for.
+    pub fn nv(&self) -> usize {
+        self.nv
+    }
+
+    /// Check that this workspace was made for `model` (same sizes).
+    pub(crate) fn check(&self, model: &Model) -> Result<()> {
+        let nj = model.njoints();
+        if self.nv != model.nv() || self.v.len() != nj || self.o_m_f.len() != model.frames().len()
+        {
+            return Err(DynError::DimensionMismatch {
+                what: "data (workspace made for another model)",
+                expected: model.nv(),
+                got: self.nv,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Check a vector argument's length and finiteness.
+#[inline]
+pub(crate) fn check_vec(what: &'static str, x: &[f64], n: usize) -> Result<()> {
+    if x.len() != n {
+        return Err(DynError::DimensionMismatch {
+            what,
+            expected: n,
+            got: x.len(),
+        });
+    }
+    if x.iter().any(|v| !v.is_finite()) {
+        return Err(DynError::NonFinite { what });
+    }
+    Ok(())
+}

@@ -1,0 +1,75 @@
+//! The error type of flex-dyn.
+
+/// Every way a flex-dyn call can fail. Library code returns these instead of panicking.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DynError {
+    /// An input vector or matrix has the wrong size.
+    #[error("{what}: expected size {expected}, got {got}")]
+    DimensionMismatch {
+        /// Which argument (e.g. `"q"`).
+        what: &'static str,
+        /// The size the model requires.
+        expected: usize,
+        /// The size that was passed.
+        got: usize,
+    },
+    /// An input contains NaN or ±inf.
+    #[error("{what} contains a non-finite value (NaN or inf)")]
+    NonFinite {
+        /// Which argument.
+        what: &'static str,
+    },
+    /// A matrix that must be invertible (e.g. the mass matrix) is singular or not positive definite.
+    #[error("{what} is singular or not positive definite")]
+    Singular {
+        /// Which matrix.
+        what: &'static str,
+    },
+    /// The URDF uses a joint type flex-dyn does not model (floating, planar, spherical, …).
+    #[error("joint `{name}` has unsupported type `{kind}` (supported: revolute, continuous, prismatic, fixed)")]
+    UnsupportedJoint {
+        /// The joint's name in the URDF.
+        name: String,
+        /// The URDF joint type.
+        kind: String,
+    },
+    /// The URDF text could not be read or parsed.
+    #[error("cannot parse URDF: {reason}")]
+    UrdfParse {
+        /// The parser's message.
+        reason: String,
+    },
+    /// The URDF does not describe a tree rooted at a single link.
+    #[error("invalid URDF kinematic tree: {reason}")]
+    InvalidTree {
+        /// What is wrong, naming the offending links/joints.
+        reason: String,
+    },
+    /// A body's inertial parameters are not physical.
+    #[error("link `{link}` has invalid inertia: {reason}")]
+    InvalidInertia {
+        /// The link (body) name.
+        link: String,
+        /// What is wrong (negative mass, inertia not positive semi-definite, …).
+        reason: String,
+    },
+    /// A model-building parameter is invalid (zero axis, unknown parent, non-finite value, …).
+    #[error("invalid model parameter {what}: {reason}")]
+    InvalidModel {
+        /// Which parameter.
+        what: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A file could not be read.
+    #[error("cannot read {path}: {reason}")]
+    Io {
+        /// The path that was opened.
+        path: String,
+        /// The operating system's message.
+        reason: String,
+    },
+}
+
+/// Result alias of flex-dyn.
+pub type Result<T> = core::result::Result<T, DynError>;

@@ -1,0 +1,463 @@
+//! High-order RNEA: τ, τ̇, τ̈ of τ = M(q)q̈ + c(q, q̇) + g(q) along a motion with known
+//! derivatives q, q̇, q̈, q⁽³⁾, q⁽⁴⁾, and g, ġ, g̈ along (q, q̇, q̈) — each in one forward and
+//! one backward recursion (O(n)), no M, Ṁ or M̈ formed.
+//!
+//! This is the "recursive numerical Newton–Euler algorithm: forward recursion of motion
+//! variables up to 4th differential order, backward recursion of second time derivatives of
+//! forces and moments" of the 001 slides (001_531fe8eb57572bd9.txt, "Computed Torque"), which
+//! gives τ̈ = M q⁽⁴⁾ + 2Ṁ q⁽³⁾ + M̈ q̈ + c̈ + g̈ (DESIGN §3).
+//!
+//! # Method
+//! All vectors are components in the moving body frames, so their time derivatives are
+//! component derivatives. With `λ` the parent of joint `i`, `X = λMᵢ(qᵢ) = P·exp(qᵢŜ)` and
+//! `Ŝ = Sᵢ×` the spatial cross product by the joint axis, a vector `w` of the parent frame
+//! appears in frame `i` as `y = exp(−qᵢŜ) P⁻¹ w`, hence (Faà di Bruno, Ŝ commuting with
+//! `exp(qŜ)`) with `zₖ = P⁻¹·exp(−qŜ)·w⁽ᵏ⁾` (i.e. `X⁻¹ w⁽ᵏ⁾`):
+//!
+//! ```text
+//! y′   = z₁ − q̇ Ŝz₀
+//! y″   = z₂ − 2q̇ Ŝz₁ − q̈ Ŝz₀ + q̇² Ŝ²z₀
+//! y‴   = z₃ − 3q̇ Ŝz₂ − 3q̈ Ŝz₁ + 3q̇² Ŝ²z₁ − q⁽³⁾ Ŝz₀ + 3q̇q̈ Ŝ²z₀ − q̇³ Ŝ³z₀
+//! ```
+//!
+//! Velocities: `vᵢ⁽ᵏ⁾ = y⁽ᵏ⁾(v_λ) + Sᵢ qᵢ⁽ᵏ⁺¹⁾`, k = 0..3, from `v₀ ≡ 0`. Gravity: `γᵢ = X⁻¹γ_λ`
+//! from `γ₀ = −g`, k = 0..2. Forces, with `hₖ = Iᵢvᵢ⁽ᵏ⁾`:
+//! `f = I(v′ + γ) + v ×* h₀`, `f′ = I(v″ + γ′) + v′ ×* h₀ + v ×* h₁`,
+//! `f″ = I(v‴ + γ″) + v″ ×* h₀ + 2v′ ×* h₁ + v ×* h₂`. Backward, with `Ŝ* = Sᵢ×*`:
+//! `f_λ⁽ᵏ⁾ += X*·Fₖ`, `F₀ = f`, `F₁ = f′ + q̇ Ŝ*f`, `F₂ = f″ + 2q̇ Ŝ*f′ + q̈ Ŝ*f + q̇² Ŝ*²f`,
+//! and `τᵢ⁽ᵏ⁾ = Sᵢᵀ fᵢ⁽ᵏ⁾`.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::algorithms::{at, at_mut, project, root_acceleration, subspace, update_placements};
+use crate::data::{Data, check_vec};
+use crate::error::Result;
+use crate::model::Model;
+use crate::spatial::{Force, Motion};
+
+/// How much of the high-order RNEA to compute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HighOrderOptions {
+    /// Include gravity (τ of eq. (1)); `false` gives the gravity-free τ − g, τ̇ − ġ, τ̈ − g̈.
+    pub gravity: bool,
+    /// Compute τ̈ (needs q⁽⁴⁾); `false` stops at τ̇ (what q⁽³⁾ from the state needs) and
+    /// leaves `data.ddtau` untouched.
+    pub second_derivative: bool,
+}
+
+impl Default for HighOrderOptions {
+    fn default() -> Self {
+        Self {
+            gravity: true,
+            second_derivative: true,
+        }
+    }
+}
+
+/// The three outputs of [`rnea_derivatives`], borrowed from [`Data`].
+#[derive(Debug, Clone, Copy)]
+pub struct TorqueDerivatives<'d> {
+    /// τ (size nv).
+    pub tau: &'d DVector<f64>,
+    /// τ̇ (size nv).
+    pub dtau: &'d DVector<f64>,
+    /// τ̈ (size nv).
+    pub ddtau: &'d DVector<f64>,
+}
+
+/// τ, τ̇, τ̈ of τ(t) = M(q)q̈ + c(q, q̇) + g(q) along a motion through (q, q̇, q̈, q⁽³⁾, q⁽⁴⁾) =
+/// (`q`, `v`, `a`, `jerk`, `snap`) — one forward recursion of motion variables up to 4th order
+/// and one backward recursion of forces up to 2nd order (001 slides, "Recursive numerical
+/// Newton–Euler algorithm"; DESIGN §3). τ̈ = M q⁽⁴⁾ + 2Ṁ q⁽³⁾ + M̈ q̈ + c̈ + g̈.
+/// Writes `data.tau`, `data.dtau`, `data.ddtau`, `data.vd`, `data.fd`.
+pub fn rnea_derivatives<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    jerk: &[f64],
+    snap: &[f64],
+) -> Result<TorqueDerivatives<'d>> {
+    rnea_derivatives_with(
+        model,
+        data,
+        q,
+        v,
+        a,
+        jerk,
+        Some(snap),
+        HighOrderOptions::default(),
+    )
+}
+
+/// [`rnea_derivatives`] with options: leave gravity out, and/or stop at τ̇ (then `snap` may be
+/// `None` and `ddtau` in the result is whatever `data.ddtau` held before).
+#[allow(clippy::too_many_arguments)]
+pub fn rnea_derivatives_with<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    jerk: &[f64],
+    snap: Option<&[f64]>,
+    options: HighOrderOptions,
+) -> Result<TorqueDerivatives<'d>> {
+    data.check(model)?;
+    let nv = model.nv();
+    check_vec("q", q, nv)?;
+    check_vec("v", v, nv)?;
+    check_vec("a", a, nv)?;
+    check_vec("jerk", jerk, nv)?;
+    let snap = if options.second_derivative {
+        let s = snap.ok_or(crate::DynError::DimensionMismatch {
+            what: "snap",
+            expected: nv,
+            got: 0,
+        })?;
+        check_vec("snap", s, nv)?;
+        Some(s)
+    } else {
+        None
+    };
+    high_order_unchecked(model, data, q, [v, a, jerk], snap, options.gravity)?;
+    let d: &'d Data = data;
+    Ok(TorqueDerivatives {
+        tau: &d.tau,
+        dtau: &d.dtau,
+        ddtau: &d.ddtau,
+    })
+}
+
+/// τ and τ̇ only (the first time derivative along (q, q̇, q̈, q⁽³⁾)), with gravity.
+pub fn rnea_first_derivative<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    jerk: &[f64],
+) -> Result<(&'d DVector<f64>, &'d DVector<f64>)> {
+    let r = rnea_derivatives_with(
+        model,
+        data,
+        q,
+        v,
+        a,
+        jerk,
+        None,
+        HighOrderOptions {
+            gravity: true,
+            second_derivative: false,
+        },
+    )?;
+    Ok((r.tau, r.dtau))
+}
+
+/// Apply `P₁…P₃` of the module docs: from `z = [X⁻¹w, X⁻¹w′, X⁻¹w″, X⁻¹w‴]` (first `n`
+/// used) to the derivatives `y⁽ᵏ⁾` of `y = X⁻¹w`, for joint rates `d = [q̇, q̈, q⁽³⁾]`.
+#[inline(always)]
+fn motion_derivatives<const N: usize>(s: &Motion, d: [f64; 3], z: [Motion; N]) -> [Motion; N] {
+    let [q1, q2, q3] = d;
+    let mut y = z;
+    if N > 1 {
+        let sz0 = s.cross(&z[0]);
+        y[1] = z[1].add_scaled(-q1, &sz0);
+        if N > 2 {
+            let sz1 = s.cross(&z[1]);
+            let ssz0 = s.cross(&sz0);
+            y[2] = z[2]
+                .add_scaled(-2.0 * q1, &sz1)
+                .add_scaled(-q2, &sz0)
+                .add_scaled(q1 * q1, &ssz0);
+            if N > 3 {
+                let sz2 = s.cross(&z[2]);
+                let ssz1 = s.cross(&sz1);
+                let sssz0 = s.cross(&ssz0);
+                y[3] = z[3]
+                    .add_scaled(-3.0 * q1, &sz2)
+                    .add_scaled(-3.0 * q2, &sz1)
+                    .add_scaled(3.0 * q1 * q1, &ssz1)
+                    .add_scaled(-q3, &sz0)
+                    .add_scaled(3.0 * q1 * q2, &ssz0)
+                    .add_scaled(-q1 * q1 * q1, &sssz0);
+            }
+        }
+    }
+    y
+}
+
+/// Derivatives of `X*·f` in the child frame: `F₀ = f`, `F₁ = f′ + q̇ Ŝ*f`,
+/// `F₂ = f″ + 2q̇ Ŝ*f′ + q̈ Ŝ*f + q̇² Ŝ*²f` (first `N` used).
+#[inline(always)]
+fn force_derivatives<const N: usize>(s: &Motion, q1: f64, q2: f64, f: [Force; N]) -> [Force; N] {
+    let mut out = f;
+    if N > 1 {
+        let sf0 = s.cross_force(&f[0]);
+        out[1] = f[1].add_scaled(q1, &sf0);
+        if N > 2 {
+            let sf1 = s.cross_force(&f[1]);
+            let ssf0 = s.cross_force(&sf0);
+            out[2] = f[2]
+                .add_scaled(2.0 * q1, &sf1)
+                .add_scaled(q2, &sf0)
+                .add_scaled(q1 * q1, &ssf0);
+        }
+    }
+    out
+}
+
+/// The high-order recursion; `rates = [q̇, q̈, q⁽³⁾]`, `snap = q⁽⁴⁾` (None: stop at τ̇).
+#[allow(clippy::indexing_slicing)] // constant indices into fixed-size arrays only
+pub(crate) fn high_order_unchecked(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    rates: [&[f64]; 3],
+    snap: Option<&[f64]>,
+    with_gravity: bool,
+) -> Result<()> {
+    let [v, a, jerk] = rates;
+    update_placements(model, data, q);
+    let nj = model.njoints();
+    let g0 = if with_gravity {
+        root_acceleration(model)
+    } else {
+        Motion::ZERO
+    };
+    // data.vd[i] = [v, v′, v″, v‴]; data.gd[i] = [γ, γ′, γ″]; data.fd[i] = [f, f′, f″].
+    *at_mut(&mut data.vd, 0)? = [Motion::ZERO; 4];
+    *at_mut(&mut data.gd, 0)? = [g0, Motion::ZERO, Motion::ZERO];
+    let second = snap.is_some();
+    for i in 1..nj {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let x = *at(&data.li_m_i, i)?;
+        let k = i - 1;
+        let q1 = *at(v, k)?;
+        let q2 = *at(a, k)?;
+        let q3 = *at(jerk, k)?;
+        let s = subspace(kind, 1.0);
+        let vp = *at(&data.vd, parent)?;
+        let gp = *at(&data.gd, parent)?;
+        let inertia = at(&model.inertias, i)?;
+        let (vi, gi, fi) = if second {
+            let q4 = match snap {
+                Some(s4) => *at(s4, k)?,
+                None => 0.0,
+            };
+            let z = [
+                x.act_inv_motion(&vp[0]),
+                x.act_inv_motion(&vp[1]),
+                x.act_inv_motion(&vp[2]),
+                x.act_inv_motion(&vp[3]),
+            ];
+            let y = motion_derivatives(&s, [q1, q2, q3], z);
+            let vi = [
+                y[0].add_scaled(q1, &s),
+                y[1].add_scaled(q2, &s),
+                y[2].add_scaled(q3, &s),
+                y[3].add_scaled(q4, &s),
+            ];
+            let zg = [
+                x.act_inv_motion(&gp[0]),
+                x.act_inv_motion(&gp[1]),
+                x.act_inv_motion(&gp[2]),
+            ];
+            let gi = motion_derivatives(&s, [q1, q2, q3], zg);
+            let h0 = inertia.mul_motion(&vi[0]);
+            let h1 = inertia.mul_motion(&vi[1]);
+            let h2 = inertia.mul_motion(&vi[2]);
+            let f0 = inertia
+                .mul_motion(&vi[1].add(&gi[0]))
+                .add(&vi[0].cross_force(&h0));
+            let f1 = inertia
+                .mul_motion(&vi[2].add(&gi[1]))
+                .add(&vi[1].cross_force(&h0))
+                .add(&vi[0].cross_force(&h1));
+            let f2 = inertia
+                .mul_motion(&vi[3].add(&gi[2]))
+                .add(&vi[2].cross_force(&h0))
+                .add_scaled(2.0, &vi[1].cross_force(&h1))
+                .add(&vi[0].cross_force(&h2));
+            (vi, gi, [f0, f1, f2])
+        } else {
+            let z = [
+                x.act_inv_motion(&vp[0]),
+                x.act_inv_motion(&vp[1]),
+                x.act_inv_motion(&vp[2]),
+            ];
+            let y = motion_derivatives(&s, [q1, q2, q3], z);
+            let vi = [
+                y[0].add_scaled(q1, &s),
+                y[1].add_scaled(q2, &s),
+                y[2].add_scaled(q3, &s),
+                Motion::ZERO,
+            ];
+            let zg = [x.act_inv_motion(&gp[0]), x.act_inv_motion(&gp[1])];
+            let g2 = motion_derivatives(&s, [q1, q2, q3], zg);
+            let gi = [g2[0], g2[1], Motion::ZERO];
+            let h0 = inertia.mul_motion(&vi[0]);
+            let h1 = inertia.mul_motion(&vi[1]);
+            let f0 = inertia
+                .mul_motion(&vi[1].add(&gi[0]))
+                .add(&vi[0].cross_force(&h0));
+            let f1 = inertia
+                .mul_motion(&vi[2].add(&gi[1]))
+                .add(&vi[1].cross_force(&h0))
+                .add(&vi[0].cross_force(&h1));
+            (vi, gi, [f0, f1, Force::ZERO])
+        };
+        *at_mut(&mut data.vd, i)? = vi;
+        *at_mut(&mut data.gd, i)? = gi;
+        *at_mut(&mut data.fd, i)? = fi;
+    }
+    for i in (1..nj).rev() {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let fi = *at(&data.fd, i)?;
+        let k = i - 1;
+        *at_mut(data.tau.as_mut_slice(), k)? = project(kind, &fi[0]);
+        *at_mut(data.dtau.as_mut_slice(), k)? = project(kind, &fi[1]);
+        if second {
+            *at_mut(data.ddtau.as_mut_slice(), k)? = project(kind, &fi[2]);
+        }
+        if parent > 0 {
+            let x = *at(&data.li_m_i, i)?;
+            let s = subspace(kind, 1.0);
+            let q1 = *at(v, k)?;
+            let q2 = *at(a, k)?;
+            let fp = at_mut(&mut data.fd, parent)?;
+            if second {
+                let big = force_derivatives(&s, q1, q2, fi);
+                for (dst, src) in fp.iter_mut().zip(&big) {
+                    dst.add_assign(&x.act_force(src));
+                }
+            } else {
+                let big = force_derivatives(&s, q1, q2, [fi[0], fi[1]]);
+                for (dst, src) in fp.iter_mut().zip(&big) {
+                    dst.add_assign(&x.act_force(src));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// g, ġ, g̈ of g(q(t)) along a motion through (q, q̇, q̈) = (`q`, `v`, `a`), in O(n):
+/// ġ = ∂g/∂q q̇, g̈ = ∂g/∂q q̈ + q̇ᵀ ∂²g/∂q² q̇ (DESIGN §3; the ġ, g̈ of eq. (13) of
+/// 000_daacad520e10b47d.txt). Writes `data.g`, `data.dg`, `data.ddg`.
+pub fn gravity_derivatives<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+) -> Result<(&'d DVector<f64>, &'d DVector<f64>, &'d DVector<f64>)> {
+    data.check(model)?;
+    let nv = model.nv();
+    check_vec("q", q, nv)?;
+    check_vec("v", v, nv)?;
+    check_vec("a", a, nv)?;
+    update_placements(model, data, q);
+    gravity_chain::<3>(model, data, v, Some(a))?;
+    let d: &'d Data = data;
+    Ok((&d.g, &d.dg, &d.ddg))
+}
+
+/// The gravity recursion up to order `N − 1` (N = 2: g, ġ; N = 3: g, ġ, g̈), placements
+/// already updated. Results in `data.g`, `data.dg` and (N = 3) `data.ddg`.
+#[allow(clippy::indexing_slicing)] // constant indices into fixed-size arrays only
+fn gravity_chain<const N: usize>(
+    model: &Model,
+    data: &mut Data,
+    v: &[f64],
+    a: Option<&[f64]>,
+) -> Result<()> {
+    let nj = model.njoints();
+    let mut root = [Motion::ZERO; 3];
+    root[0] = root_acceleration(model);
+    *at_mut(&mut data.gd, 0)? = root;
+    for i in 1..nj {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let x = *at(&data.li_m_i, i)?;
+        let k = i - 1;
+        let q1 = *at(v, k)?;
+        let q2 = match a {
+            Some(a) => *at(a, k)?,
+            None => 0.0,
+        };
+        let gp = *at(&data.gd, parent)?;
+        let mut z = [Motion::ZERO; N];
+        for (zk, gk) in z.iter_mut().zip(&gp) {
+            *zk = x.act_inv_motion(gk);
+        }
+        let gi = motion_derivatives(&subspace(kind, 1.0), [q1, q2, 0.0], z);
+        let inertia = at(&model.inertias, i)?;
+        let mut full = [Motion::ZERO; 3];
+        let mut f = [Force::ZERO; 3];
+        for ((dst, fk), g) in full.iter_mut().zip(f.iter_mut()).zip(&gi) {
+            *dst = *g;
+            *fk = inertia.mul_motion(g);
+        }
+        *at_mut(&mut data.gd, i)? = full;
+        *at_mut(&mut data.fd, i)? = f;
+    }
+    for i in (1..nj).rev() {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let fi = *at(&data.fd, i)?;
+        let k = i - 1;
+        *at_mut(data.g.as_mut_slice(), k)? = project(kind, &fi[0]);
+        *at_mut(data.dg.as_mut_slice(), k)? = project(kind, &fi[1]);
+        if N > 2 {
+            *at_mut(data.ddg.as_mut_slice(), k)? = project(kind, &fi[2]);
+        }
+        if parent > 0 {
+            let x = *at(&data.li_m_i, i)?;
+            let q1 = *at(v, k)?;
+            let q2 = match a {
+                Some(a) => *at(a, k)?,
+                None => 0.0,
+            };
+            let big = force_derivatives(&subspace(kind, 1.0), q1, q2, fi);
+            let fp = at_mut(&mut data.fd, parent)?;
+            for (dst, src) in fp.iter_mut().zip(big.iter()).take(N) {
+                dst.add_assign(&x.act_force(src));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The gravity Jacobian ∂g/∂q (nv × nv), column j being ġ at q̇ = e_j (nv O(n) passes).
+/// Writes `data.dg_dq` (and `data.g`, `data.dg`).
+pub fn gravity_jacobian<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+) -> Result<&'d DMatrix<f64>> {
+    data.check(model)?;
+    let nv = model.nv();
+    check_vec("q", q, nv)?;
+    update_placements(model, data, q);
+    let mut unit = std::mem::take(&mut data.unit);
+    let mut result = Ok(());
+    for j in 0..nv {
+        unit.fill(0.0);
+        if let Some(u) = unit.get_mut(j) {
+            *u = 1.0;
+        }
+        result = gravity_chain::<2>(model, data, unit.as_slice(), None);
+        if result.is_err() {
+            break;
+        }
+        let dg = &data.dg;
+        data.dg_dq.set_column(j, dg);
+    }
+    data.unit = unit;
+    result?;
+    Ok(&data.dg_dq)
+}

@@ -1,0 +1,47 @@
+//! # flex-dyn
+//!
+//! Rigid-body model and algorithms for flexjoint (DESIGN §3): URDF loading, spatial algebra,
+//! an immutable [`Model`] with a preallocated [`Data`] workspace, and
+//!
+//! - [`rnea`] — inverse dynamics τ = M(q)q̈ + c(q, q̇) + g(q);
+//! - [`gravity`], [`nonlinear_effects`], [`coriolis`];
+//! - [`crba`] (mass matrix), [`cholesky`] (in place) and [`mass_solve_in_place`];
+//! - [`forward_dynamics`] q̈ = M⁻¹(τ − c − g) and [`forward_kinematics`];
+//! - [`rnea_derivatives`] — τ, τ̇, τ̈ along a motion with known q … q⁽⁴⁾ in one O(n) pass;
+//! - [`gravity_derivatives`] (g, ġ, g̈) and [`gravity_jacobian`] ∂g/∂q.
+//!
+//! After `Data::new`, no algorithm allocates, locks, does I/O or panics; every input is
+//! checked for size ([`DynError::DimensionMismatch`]) and finiteness ([`DynError::NonFinite`]).
+//!
+//! ```
+//! use flex_dyn::{samples, Data, rnea, gravity};
+//! let model = samples::ur5();
+//! let mut data = Data::new(&model);
+//! let q = [0.1, -0.5, 0.3, 0.0, 0.2, 0.0];
+//! let g = gravity(&model, &mut data, &q)?.clone();
+//! let tau = rnea(&model, &mut data, &q, &[0.0; 6], &[0.0; 6])?;
+//! assert!((tau - g).amax() < 1e-12);
+//! # Ok::<(), flex_dyn::DynError>(())
+//! ```
+
+mod algorithms;
+mod data;
+pub mod error;
+mod high_order;
+mod model;
+pub mod samples;
+pub mod spatial;
+mod urdf;
+
+pub use algorithms::{
+    cholesky, cholesky_in_place, cholesky_solve_in_place, coriolis, crba, forward_dynamics,
+    forward_kinematics, gravity, mass_solve_in_place, nonlinear_effects, rnea,
+};
+pub use data::Data;
+pub use error::{DynError, Result};
+pub use high_order::{
+    HighOrderOptions, TorqueDerivatives, gravity_derivatives, gravity_jacobian, rnea_derivatives,
+    rnea_derivatives_with, rnea_first_derivative,
+};
+pub use model::{DEFAULT_GRAVITY, Frame, JointKind, JointLimits, Model, ModelBuilder};
+pub use spatial::{Force, Inertia, Motion, Se3};
