@@ -302,8 +302,11 @@ pub fn cholesky_in_place(a: &DMatrix<f64>, l: &mut DMatrix<f64>, what: &'static 
             got: l.nrows(),
         });
     }
-    let scale = a.diagonal().amax().max(f64::MIN_POSITIVE);
     let av = a.as_slice();
+    let scale = av
+        .iter()
+        .step_by(n + 1)
+        .fold(f64::MIN_POSITIVE, |m, d| m.max(d.abs()));
     let lv = l.as_mut_slice();
     lv.fill(0.0);
     // Column-major: element (r, c) at c * n + r.
@@ -313,7 +316,7 @@ pub fn cholesky_in_place(a: &DMatrix<f64>, l: &mut DMatrix<f64>, what: &'static 
             let ljk = *at(lv, k * n + j)?;
             d -= ljk * ljk;
         }
-        if !(d > 1e-14 * scale) || !d.is_finite() {
+        if d.is_nan() || d <= 1e-14 * scale || !d.is_finite() {
             return Err(DynError::Singular { what });
         }
         let ljj = d.sqrt();

@@ -15,7 +15,7 @@
 //!
 //! ```
 //! use flex_dyn::{samples, Data, rnea, gravity};
-//! let model = samples::ur5();
+//! let model = samples::ur5()?;
 //! let mut data = Data::new(&model);
 //! let q = [0.1, -0.5, 0.3, 0.0, 0.2, 0.0];
 //! let g = gravity(&model, &mut data, &q)?.clone();

@@ -1,0 +1,168 @@
+//! Criterion benchmarks of flex-dyn (ids fixed by the issues; see README "Latency").
+//!
+//! Inputs: 64 random states cycled (as `../shared/tools/pinocchio-bench` does for Pinocchio).
+#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use flex_dyn::samples::{self, SampleRng};
+use flex_dyn::{
+    Data, Model, cholesky, crba, forward_dynamics, gravity_derivatives, rnea, rnea_derivatives,
+};
+
+struct States {
+    q: Vec<Vec<f64>>,
+    v: Vec<Vec<f64>>,
+    a: Vec<Vec<f64>>,
+    j: Vec<Vec<f64>>,
+    s: Vec<Vec<f64>>,
+}
+
+fn states(model: &Model) -> States {
+    let n = model.nv();
+    let mut rng = SampleRng::new(7);
+    let mut gen_ = |lo: f64, hi: f64| (0..64).map(|_| rng.vec(n, lo, hi)).collect::<Vec<_>>();
+    States {
+        q: gen_(-1.5, 1.5),
+        v: gen_(-1.0, 1.0),
+        a: gen_(-1.0, 1.0),
+        j: gen_(-1.0, 1.0),
+        s: gen_(-1.0, 1.0),
+    }
+}
+
+fn robots() -> Vec<(&'static str, Model)> {
+    vec![
+        ("ur5", samples::ur5().unwrap()),
+        ("panda", samples::panda().unwrap()),
+        ("chain24", samples::chain(24)),
+    ]
+}
+
+fn bench_rnea(c: &mut Criterion) {
+    let mut group = c.benchmark_group("rnea");
+    for (name, model) in robots() {
+        let st = states(&model);
+        let mut data = Data::new(&model);
+        let mut k = 0usize;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) & 63;
+                black_box(rnea(&model, &mut data, &st.q[k], &st.v[k], &st.a[k]).unwrap());
+            })
+        });
+    }
+    group.finish();
+}
+
+fn bench_crba(c: &mut Criterion) {
+    let mut group = c.benchmark_group("crba_cholesky");
+    for (name, model) in robots().into_iter().take(2) {
+        let st = states(&model);
+        let mut data = Data::new(&model);
+        let mut k = 0usize;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) & 63;
+                crba(&model, &mut data, &st.q[k]).unwrap();
+                black_box(cholesky(&model, &mut data).unwrap());
+            })
+        });
+    }
+    group.finish();
+}
+
+fn bench_forward_dynamics(c: &mut Criterion) {
+    let mut group = c.benchmark_group("forward_dynamics");
+    let model = samples::panda().unwrap();
+    let st = states(&model);
+    let mut data = Data::new(&model);
+    let mut k = 0usize;
+    group.bench_function("panda", |b| {
+        b.iter(|| {
+            k = (k + 1) & 63;
+            black_box(forward_dynamics(&model, &mut data, &st.q[k], &st.v[k], &st.a[k]).unwrap());
+        })
+    });
+    group.finish();
+}
+
+fn bench_high_order(c: &mut Criterion) {
+    let mut group = c.benchmark_group("rnea_high_order");
+    for (name, model) in robots() {
+        let st = states(&model);
+        let mut data = Data::new(&model);
+        let mut k = 0usize;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) & 63;
+                let r = rnea_derivatives(
+                    &model, &mut data, &st.q[k], &st.v[k], &st.a[k], &st.j[k], &st.s[k],
+                )
+                .unwrap();
+                black_box(r.ddtau);
+            })
+        });
+    }
+    group.finish();
+
+    // The alternative a user would otherwise write: τ̇ and τ̈ by central differences of
+    // `rnea` along the quartic trajectory q(t) = q + vt + at²/2 + jt³/6 + st⁴/24
+    // (5-point stencils, 4 extra RNEA calls).
+    let mut group = c.benchmark_group("rnea_high_order_by_differences");
+    let model = samples::panda().unwrap();
+    let st = states(&model);
+    let mut data = Data::new(&model);
+    let n = model.nv();
+    let (mut qt, mut vt, mut at) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut taus = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+    let (mut dtau, mut ddtau) = (vec![0.0; n], vec![0.0; n]);
+    let h = 1e-3;
+    let mut k = 0usize;
+    group.bench_function("panda", |b| {
+        b.iter(|| {
+            k = (k + 1) & 63;
+            for (m, t) in [-2.0, -1.0, 0.0, 1.0, 2.0].iter().enumerate() {
+                let t = t * h;
+                for i in 0..n {
+                    let (q, v, a, j, s) = (st.q[k][i], st.v[k][i], st.a[k][i], st.j[k][i], st.s[k][i]);
+                    qt[i] = q + v * t + a * t * t / 2.0 + j * t.powi(3) / 6.0 + s * t.powi(4) / 24.0;
+                    vt[i] = v + a * t + j * t * t / 2.0 + s * t.powi(3) / 6.0;
+                    at[i] = a + j * t + s * t * t / 2.0;
+                }
+                taus[m].copy_from_slice(rnea(&model, &mut data, &qt, &vt, &at).unwrap().as_slice());
+            }
+            for i in 0..n {
+                let [m2, m1, z, p1, p2] = [taus[0][i], taus[1][i], taus[2][i], taus[3][i], taus[4][i]];
+                dtau[i] = (m2 - 8.0 * m1 + 8.0 * p1 - p2) / (12.0 * h);
+                ddtau[i] = (-m2 + 16.0 * m1 - 30.0 * z + 16.0 * p1 - p2) / (12.0 * h * h);
+            }
+            black_box((&dtau, &ddtau));
+        })
+    });
+    group.finish();
+
+    let mut group = c.benchmark_group("gravity_derivatives");
+    for (name, model) in robots().into_iter().take(2) {
+        let st = states(&model);
+        let mut data = Data::new(&model);
+        let mut k = 0usize;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) & 63;
+                black_box(gravity_derivatives(&model, &mut data, &st.q[k], &st.v[k], &st.a[k]).unwrap());
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_rnea,
+    bench_crba,
+    bench_forward_dynamics,
+    bench_high_order
+);
+criterion_main!(benches);

@@ -1,0 +1,94 @@
+//! Zero heap allocations in every public hot-path function after `Data::new`
+//! (a counting global allocator).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing, clippy::panic)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use flex_dyn::{
+    Data, HighOrderOptions, cholesky, coriolis, crba, forward_dynamics, forward_kinematics,
+    gravity, gravity_derivatives, gravity_jacobian, mass_solve_in_place, nonlinear_effects, rnea,
+    rnea_derivatives, rnea_derivatives_with, rnea_first_derivative, samples,
+};
+
+struct Counting;
+thread_local! { static COUNT: Cell<usize> = const { Cell::new(0) }; }
+
+// SAFETY-free: only forwards to System and counts on the current thread.
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        COUNT.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        COUNT.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations(f: impl FnOnce()) -> usize {
+    let before = COUNT.with(|c| c.get());
+    f();
+    COUNT.with(|c| c.get()) - before
+}
+
+#[test]
+fn algorithms_do_not_allocate() {
+    for model in [samples::panda().unwrap(), samples::baxter().unwrap(), samples::random_tree(12, 3)] {
+        let n = model.nv();
+        let mut data = Data::new(&model);
+        let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
+        let v: Vec<f64> = (0..n).map(|i| 0.2 - 0.05 * i as f64).collect();
+        let a = v.clone();
+        let mut b = v.clone();
+        let nog = HighOrderOptions { gravity: false, second_derivative: true };
+        let mut run = |data: &mut Data| {
+            rnea(&model, data, &q, &v, &a).unwrap();
+            gravity(&model, data, &q).unwrap();
+            nonlinear_effects(&model, data, &q, &v).unwrap();
+            coriolis(&model, data, &q, &v).unwrap();
+            crba(&model, data, &q).unwrap();
+            cholesky(&model, data).unwrap();
+            mass_solve_in_place(&model, data, &mut b).unwrap();
+            forward_dynamics(&model, data, &q, &v, &a).unwrap();
+            forward_kinematics(&model, data, &q).unwrap();
+            rnea_derivatives(&model, data, &q, &v, &a, &v, &a).unwrap();
+            rnea_derivatives_with(&model, data, &q, &v, &a, &v, Some(&a), nog).unwrap();
+            rnea_first_derivative(&model, data, &q, &v, &a, &v).unwrap();
+            gravity_derivatives(&model, data, &q, &v, &a).unwrap();
+            gravity_jacobian(&model, data, &q).unwrap();
+            // Error paths must not allocate either.
+            assert!(rnea(&model, data, &q[1..], &v, &a).is_err());
+        };
+        run(&mut data); // warm-up
+        let count = allocations(|| {
+            for _ in 0..3 {
+                rnea(&model, &mut data, &q, &v, &a).unwrap();
+                gravity(&model, &mut data, &q).unwrap();
+                nonlinear_effects(&model, &mut data, &q, &v).unwrap();
+                coriolis(&model, &mut data, &q, &v).unwrap();
+                crba(&model, &mut data, &q).unwrap();
+                cholesky(&model, &mut data).unwrap();
+                mass_solve_in_place(&model, &data, &mut b).unwrap();
+                forward_dynamics(&model, &mut data, &q, &v, &a).unwrap();
+                forward_kinematics(&model, &mut data, &q).unwrap();
+                rnea_derivatives(&model, &mut data, &q, &v, &a, &v, &a).unwrap();
+                rnea_derivatives_with(&model, &mut data, &q, &v, &a, &v, Some(&a), nog).unwrap();
+                rnea_first_derivative(&model, &mut data, &q, &v, &a, &v).unwrap();
+                gravity_derivatives(&model, &mut data, &q, &v, &a).unwrap();
+                gravity_jacobian(&model, &mut data, &q).unwrap();
+                assert!(rnea(&model, &mut data, &q[1..], &v, &a).is_err());
+                assert!(gravity(&model, &mut data, &[f64::NAN; 64][..n]).is_err());
+            }
+        });
+        assert_eq!(count, 0, "{}: {count} allocations in the hot path", model.name());
+    }
+}
+
