@@ -101,8 +101,7 @@ impl Data {
     /// Check that this workspace was made for `model` (same sizes).
     pub(crate) fn check(&self, model: &Model) -> Result<()> {
         let nj = model.njoints();
-        if self.nv != model.nv() || self.v.len() != nj || self.o_m_f.len() != model.frames().len()
-        {
+        if self.nv != model.nv() || self.v.len() != nj || self.o_m_f.len() != model.frames().len() {
             return Err(DynError::DimensionMismatch {
                 what: "data (workspace made for another model)",
                 expected: model.nv(),

@@ -26,7 +26,9 @@ pub enum DynError {
         what: &'static str,
     },
     /// The URDF uses a joint type flex-dyn does not model (floating, planar, spherical, …).
-    #[error("joint `{name}` has unsupported type `{kind}` (supported: revolute, continuous, prismatic, fixed)")]
+    #[error(
+        "joint `{name}` has unsupported type `{kind}` (supported: revolute, continuous, prismatic, fixed)"
+    )]
     UnsupportedJoint {
         /// The joint's name in the URDF.
         name: String,

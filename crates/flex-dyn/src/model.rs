@@ -271,9 +271,7 @@ impl ModelBuilder {
                 name: name.to_string(),
                 parents: vec![0],
                 placements: vec![Se3::IDENTITY],
-                kinds: vec![JointKind::Revolute {
-                    axis: Vec3::z(),
-                }],
+                kinds: vec![JointKind::Revolute { axis: Vec3::z() }],
                 inertias: vec![Inertia::ZERO],
                 names: vec!["universe".to_string()],
                 limits: Vec::new(),
@@ -295,7 +293,14 @@ impl ModelBuilder {
         placement: Se3,
         inertia: Inertia,
     ) -> Result<usize> {
-        self.add_joint_with_limits(parent, name, kind, placement, inertia, JointLimits::default())
+        self.add_joint_with_limits(
+            parent,
+            name,
+            kind,
+            placement,
+            inertia,
+            JointLimits::default(),
+        )
     }
 
     /// [`ModelBuilder::add_joint`] with explicit limits.
@@ -398,7 +403,9 @@ impl ModelBuilder {
         placement: Se3,
         inertia: Inertia,
     ) -> usize {
-        self.model.parents.push(parent.min(self.model.parents.len() - 1));
+        self.model
+            .parents
+            .push(parent.min(self.model.parents.len() - 1));
         self.model.placements.push(placement);
         self.model.kinds.push(kind);
         self.model.inertias.push(inertia);

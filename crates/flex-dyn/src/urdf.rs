@@ -128,8 +128,7 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model> {
         [one] => *one,
         [] => {
             return Err(tree_err(
-                "no root link (every link is the child of a joint: the joints form a cycle)"
-                    .into(),
+                "no root link (every link is the child of a joint: the joints form a cycle)".into(),
             ));
         }
         many => {
@@ -171,7 +170,9 @@ fn build(robot: &urdf_rs::Robot) -> Result<Model> {
     while let Some((joint, joint_idx, link_in_joint)) = stack.pop() {
         let child = joint.child.link.as_str();
         if !reached.insert(child) {
-            return Err(tree_err(format!("link `{child}` is reached twice: the joints form a cycle")));
+            return Err(tree_err(format!(
+                "link `{child}` is reached twice: the joints form a cycle"
+            )));
         }
         let child_link = links
             .get(child)

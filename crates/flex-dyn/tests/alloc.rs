@@ -1,6 +1,11 @@
 //! Zero heap allocations in every public hot-path function after `Data::new`
 //! (a counting global allocator).
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing, clippy::panic)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -41,14 +46,21 @@ fn allocations(f: impl FnOnce()) -> usize {
 
 #[test]
 fn algorithms_do_not_allocate() {
-    for model in [samples::panda().unwrap(), samples::baxter().unwrap(), samples::random_tree(12, 3)] {
+    for model in [
+        samples::panda().unwrap(),
+        samples::baxter().unwrap(),
+        samples::random_tree(12, 3),
+    ] {
         let n = model.nv();
         let mut data = Data::new(&model);
         let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
         let v: Vec<f64> = (0..n).map(|i| 0.2 - 0.05 * i as f64).collect();
         let a = v.clone();
         let mut b = v.clone();
-        let nog = HighOrderOptions { gravity: false, second_derivative: true };
+        let nog = HighOrderOptions {
+            gravity: false,
+            second_derivative: true,
+        };
         let mut run = |data: &mut Data| {
             rnea(&model, data, &q, &v, &a).unwrap();
             gravity(&model, data, &q).unwrap();
@@ -88,7 +100,11 @@ fn algorithms_do_not_allocate() {
                 assert!(gravity(&model, &mut data, &[f64::NAN; 64][..n]).is_err());
             }
         });
-        assert_eq!(count, 0, "{}: {count} allocations in the hot path", model.name());
+        assert_eq!(
+            count,
+            0,
+            "{}: {count} allocations in the hot path",
+            model.name()
+        );
     }
 }
-

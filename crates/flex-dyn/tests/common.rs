@@ -1,5 +1,11 @@
 //! Shared helpers of the flex-dyn integration tests.
-#![allow(dead_code, clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing, clippy::panic)]
+#![allow(
+    dead_code,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
 
 use flex_dyn::{Model, samples};
 
@@ -24,6 +30,12 @@ pub fn robots() -> Vec<Model> {
 pub fn assert_close(what: &str, a: &[f64], b: &[f64], tol: f64) {
     assert_eq!(a.len(), b.len(), "{what}: length");
     let scale = b.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-    let err = a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
-    assert!(err <= tol * scale, "{what}: error {err:e} > {tol:e} × {scale:e}\n{a:?}\n{b:?}");
+    let err = a
+        .iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    assert!(
+        err <= tol * scale,
+        "{what}: error {err:e} > {tol:e} × {scale:e}\n{a:?}\n{b:?}"
+    );
 }

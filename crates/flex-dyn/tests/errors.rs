@@ -1,5 +1,10 @@
 //! Every bad input gives its error (no panic), naming the offending element.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing, clippy::panic)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
 
 use flex_dyn::{
     Data, DynError, Inertia, JointKind, Model, ModelBuilder, Se3, cholesky, crba, forward_dynamics,
@@ -42,20 +47,29 @@ fn good_urdf_loads() {
     .unwrap();
     assert_eq!(m.nv(), 2);
     assert_eq!(m.joint_names(), ["j1", "j2"]);
-    assert!(m.limits()[1].lower.is_infinite(), "continuous joints have no position limits");
+    assert!(
+        m.limits()[1].lower.is_infinite(),
+        "continuous joints have no position limits"
+    );
     assert_eq!(m.gravity(), [0.0, 0.0, -9.81]);
 }
 
 #[test]
 fn malformed_xml() {
-    assert!(matches!(err("<robot name=\"r\"><link name=\"a\"></robot>"), DynError::UrdfParse { .. }));
+    assert!(matches!(
+        err("<robot name=\"r\"><link name=\"a\"></robot>"),
+        DynError::UrdfParse { .. }
+    ));
     assert!(matches!(err("not xml at all"), DynError::UrdfParse { .. }));
 }
 
 #[test]
 fn missing_file_is_io_error() {
     let e = Model::from_urdf_file("/nonexistent/robot.urdf").unwrap_err();
-    assert!(matches!(e, DynError::Io { ref path, .. } if path.contains("nonexistent")), "{e}");
+    assert!(
+        matches!(e, DynError::Io { ref path, .. } if path.contains("nonexistent")),
+        "{e}"
+    );
 }
 
 #[test]
@@ -66,7 +80,14 @@ fn unsupported_joints_are_named() {
             link("l1", 1.0, 0.01),
             joint("free", kind, "base", "l1"),
         ]));
-        assert_eq!(e, DynError::UnsupportedJoint { name: "free".into(), kind: kind.into() }, "{e}");
+        assert_eq!(
+            e,
+            DynError::UnsupportedJoint {
+                name: "free".into(),
+                kind: kind.into()
+            },
+            "{e}"
+        );
         assert!(e.to_string().contains("free"));
     }
 }
@@ -80,7 +101,10 @@ fn cycle_and_roots() {
         joint("j1", "revolute", "a", "b"),
         joint("j2", "revolute", "b", "a"),
     ]));
-    assert!(matches!(e, DynError::InvalidTree { ref reason } if reason.contains("cycle")), "{e}");
+    assert!(
+        matches!(e, DynError::InvalidTree { ref reason } if reason.contains("cycle")),
+        "{e}"
+    );
     // root r plus a disconnected cycle c ↔ d.
     let e = err(&robot(&[
         link("r", 1.0, 0.01),
@@ -91,10 +115,16 @@ fn cycle_and_roots() {
         joint("j1", "revolute", "c", "d"),
         joint("j2", "revolute", "d", "c"),
     ]));
-    assert!(matches!(e, DynError::InvalidTree { ref reason } if reason.contains("cycle") && reason.contains('c')), "{e}");
+    assert!(
+        matches!(e, DynError::InvalidTree { ref reason } if reason.contains("cycle") && reason.contains('c')),
+        "{e}"
+    );
     // Two roots.
     let e = err(&robot(&[link("a", 1.0, 0.01), link("b", 1.0, 0.01)]));
-    assert!(matches!(e, DynError::InvalidTree { ref reason } if reason.contains("several root")), "{e}");
+    assert!(
+        matches!(e, DynError::InvalidTree { ref reason } if reason.contains("several root")),
+        "{e}"
+    );
     // A link with two parents.
     let e = err(&robot(&[
         link("a", 1.0, 0.01),
@@ -103,10 +133,19 @@ fn cycle_and_roots() {
         joint("j1", "revolute", "a", "c"),
         joint("j2", "revolute", "b", "c"),
     ]));
-    assert!(matches!(e, DynError::InvalidTree { ref reason } if reason.contains("child of two joints")), "{e}");
+    assert!(
+        matches!(e, DynError::InvalidTree { ref reason } if reason.contains("child of two joints")),
+        "{e}"
+    );
     // Unknown link.
-    let e = err(&robot(&[link("a", 1.0, 0.01), joint("j1", "revolute", "a", "ghost")]));
-    assert!(matches!(e, DynError::InvalidTree { ref reason } if reason.contains("ghost")), "{e}");
+    let e = err(&robot(&[
+        link("a", 1.0, 0.01),
+        joint("j1", "revolute", "a", "ghost"),
+    ]));
+    assert!(
+        matches!(e, DynError::InvalidTree { ref reason } if reason.contains("ghost")),
+        "{e}"
+    );
 }
 
 #[test]
@@ -116,19 +155,29 @@ fn bad_inertia_is_named() {
         link("heavy", -2.0, 0.01),
         joint("j1", "revolute", "base", "heavy"),
     ]));
-    assert!(matches!(e, DynError::InvalidInertia { ref link, ref reason } if link == "heavy" && reason.contains("negative mass")), "{e}");
+    assert!(
+        matches!(e, DynError::InvalidInertia { ref link, ref reason } if link == "heavy" && reason.contains("negative mass")),
+        "{e}"
+    );
     let e = err(&robot(&[
         link("base", 1.0, 0.01),
         link("odd", 1.0, -0.5),
         joint("j1", "revolute", "base", "odd"),
     ]));
-    assert!(matches!(e, DynError::InvalidInertia { ref link, ref reason } if link == "odd" && reason.contains("positive")), "{e}");
+    assert!(
+        matches!(e, DynError::InvalidInertia { ref link, ref reason } if link == "odd" && reason.contains("positive")),
+        "{e}"
+    );
 }
 
 #[test]
 fn zero_axis_is_rejected() {
-    let text = robot(&[link("base", 1.0, 0.01), link("l1", 1.0, 0.01), joint("j1", "revolute", "base", "l1")])
-        .replace("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>");
+    let text = robot(&[
+        link("base", 1.0, 0.01),
+        link("l1", 1.0, 0.01),
+        joint("j1", "revolute", "base", "l1"),
+    ])
+    .replace("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>");
     assert!(matches!(err(&text), DynError::InvalidModel { ref what, .. } if what.contains("j1")));
 }
 
@@ -145,14 +194,34 @@ fn wrong_sizes_and_non_finite_inputs() {
     let mut data = Data::new(&model);
     let z = [0.0; 6];
     let e = rnea(&model, &mut data, &[0.0; 5], &z, &z).unwrap_err();
-    assert_eq!(e, DynError::DimensionMismatch { what: "q", expected: 6, got: 5 });
+    assert_eq!(
+        e,
+        DynError::DimensionMismatch {
+            what: "q",
+            expected: 6,
+            got: 5
+        }
+    );
     let e = rnea(&model, &mut data, &z, &[0.0; 7], &z).unwrap_err();
-    assert_eq!(e, DynError::DimensionMismatch { what: "v", expected: 6, got: 7 });
+    assert_eq!(
+        e,
+        DynError::DimensionMismatch {
+            what: "v",
+            expected: 6,
+            got: 7
+        }
+    );
     let mut bad = z;
     bad[3] = f64::NAN;
-    assert_eq!(rnea(&model, &mut data, &z, &z, &bad).unwrap_err(), DynError::NonFinite { what: "a" });
+    assert_eq!(
+        rnea(&model, &mut data, &z, &z, &bad).unwrap_err(),
+        DynError::NonFinite { what: "a" }
+    );
     bad[3] = f64::INFINITY;
-    assert_eq!(gravity(&model, &mut data, &bad).unwrap_err(), DynError::NonFinite { what: "q" });
+    assert_eq!(
+        gravity(&model, &mut data, &bad).unwrap_err(),
+        DynError::NonFinite { what: "q" }
+    );
     assert_eq!(
         rnea_derivatives(&model, &mut data, &z, &z, &z, &z, &bad).unwrap_err(),
         DynError::NonFinite { what: "snap" }
@@ -164,24 +233,43 @@ fn wrong_sizes_and_non_finite_inputs() {
     // A workspace made for another model.
     let other = samples::panda().unwrap();
     let mut wrong = Data::new(&other);
-    assert!(matches!(rnea(&model, &mut wrong, &z, &z, &z), Err(DynError::DimensionMismatch { .. })));
+    assert!(matches!(
+        rnea(&model, &mut wrong, &z, &z, &z),
+        Err(DynError::DimensionMismatch { .. })
+    ));
     let mut m = model.clone();
-    assert_eq!(m.set_gravity([0.0, f64::NAN, 0.0]).unwrap_err(), DynError::NonFinite { what: "gravity" });
+    assert_eq!(
+        m.set_gravity([0.0, f64::NAN, 0.0]).unwrap_err(),
+        DynError::NonFinite { what: "gravity" }
+    );
 }
 
 #[test]
 fn singular_mass_matrix_is_an_error_not_nan() {
     // A massless body on a revolute joint: M has a zero row.
     let mut b = ModelBuilder::new("massless");
-    b.add_joint(0, "j", JointKind::revolute([0.0, 0.0, 1.0]).unwrap(), Se3::IDENTITY, Inertia::ZERO)
-        .unwrap();
+    b.add_joint(
+        0,
+        "j",
+        JointKind::revolute([0.0, 0.0, 1.0]).unwrap(),
+        Se3::IDENTITY,
+        Inertia::ZERO,
+    )
+    .unwrap();
     let model = b.build().unwrap();
     let mut data = Data::new(&model);
     crba(&model, &mut data, &[0.3]).unwrap();
-    assert_eq!(cholesky(&model, &mut data).unwrap_err(), DynError::Singular { what: "mass matrix" });
+    assert_eq!(
+        cholesky(&model, &mut data).unwrap_err(),
+        DynError::Singular {
+            what: "mass matrix"
+        }
+    );
     assert_eq!(
         forward_dynamics(&model, &mut data, &[0.3], &[0.0], &[1.0]).unwrap_err(),
-        DynError::Singular { what: "mass matrix" }
+        DynError::Singular {
+            what: "mass matrix"
+        }
     );
 }
 
@@ -190,10 +278,25 @@ fn builder_rejects_bad_parameters() {
     let mut b = ModelBuilder::new("b");
     let body = Inertia::new(1.0, Vector3::zeros(), Matrix3::identity());
     let z = JointKind::revolute([0.0, 0.0, 1.0]).unwrap();
-    assert!(matches!(b.add_joint(3, "j", z, Se3::IDENTITY, body), Err(DynError::InvalidModel { .. })));
-    assert!(matches!(JointKind::prismatic([0.0, 0.0, 0.0]), Err(DynError::InvalidModel { .. })));
+    assert!(matches!(
+        b.add_joint(3, "j", z, Se3::IDENTITY, body),
+        Err(DynError::InvalidModel { .. })
+    ));
+    assert!(matches!(
+        JointKind::prismatic([0.0, 0.0, 0.0]),
+        Err(DynError::InvalidModel { .. })
+    ));
     b.add_joint(0, "j", z, Se3::IDENTITY, body).unwrap();
-    assert!(matches!(b.add_joint(0, "j", z, Se3::IDENTITY, body), Err(DynError::InvalidModel { .. })), "duplicate name");
+    assert!(
+        matches!(
+            b.add_joint(0, "j", z, Se3::IDENTITY, body),
+            Err(DynError::InvalidModel { .. })
+        ),
+        "duplicate name"
+    );
     let neg = Inertia::new(-1.0, Vector3::zeros(), Matrix3::identity());
-    assert!(matches!(b.add_joint(1, "k", z, Se3::IDENTITY, neg), Err(DynError::InvalidInertia { .. })));
+    assert!(matches!(
+        b.add_joint(1, "k", z, Se3::IDENTITY, neg),
+        Err(DynError::InvalidInertia { .. })
+    ));
 }

@@ -1,5 +1,10 @@
 //! Identities between the algorithms, on real URDFs, chains and random trees (seeded).
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing, clippy::panic)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
 
 mod common;
 use common::{assert_close, robots};
@@ -23,7 +28,12 @@ fn mass_matrix_columns_are_rnea_of_unit_accelerations_minus_gravity() {
             let mut e = vec![0.0; n];
             e[i] = 1.0;
             let col = rnea(&model, &mut data, &q, &vec![0.0; n], &e).unwrap() - &g;
-            assert_close(&format!("{} column {i}", model.name()), col.as_slice(), m.column(i).as_slice(), 1e-12);
+            assert_close(
+                &format!("{} column {i}", model.name()),
+                col.as_slice(),
+                m.column(i).as_slice(),
+                1e-12,
+            );
         }
         assert!((&m - m.transpose()).amax() < 1e-12, "M symmetric");
     }
@@ -36,8 +46,12 @@ fn nonlinear_effects_and_coriolis_are_rnea_at_zero_acceleration() {
         let n = model.nv();
         let mut data = Data::new(&model);
         let (q, v) = (rng.vec(n, -2.0, 2.0), rng.vec(n, -1.0, 1.0));
-        let tau = rnea(&model, &mut data, &q, &v, &vec![0.0; n]).unwrap().clone();
-        let nle = nonlinear_effects(&model, &mut data, &q, &v).unwrap().clone();
+        let tau = rnea(&model, &mut data, &q, &v, &vec![0.0; n])
+            .unwrap()
+            .clone();
+        let nle = nonlinear_effects(&model, &mut data, &q, &v)
+            .unwrap()
+            .clone();
         assert_close("nle", nle.as_slice(), tau.as_slice(), 1e-13);
         let g = gravity(&model, &mut data, &q).unwrap().clone();
         let c = coriolis(&model, &mut data, &q, &v).unwrap().clone();
@@ -51,10 +65,23 @@ fn forward_dynamics_inverts_rnea() {
     for model in robots() {
         let n = model.nv();
         let mut data = Data::new(&model);
-        let (q, v, tau) = (rng.vec(n, -2.0, 2.0), rng.vec(n, -1.0, 1.0), rng.vec(n, -5.0, 5.0));
-        let ddq = forward_dynamics(&model, &mut data, &q, &v, &tau).unwrap().clone();
-        let back = rnea(&model, &mut data, &q, &v, ddq.as_slice()).unwrap().clone();
-        assert_close(&format!("{} rnea(fd(τ))", model.name()), back.as_slice(), &tau, 1e-9);
+        let (q, v, tau) = (
+            rng.vec(n, -2.0, 2.0),
+            rng.vec(n, -1.0, 1.0),
+            rng.vec(n, -5.0, 5.0),
+        );
+        let ddq = forward_dynamics(&model, &mut data, &q, &v, &tau)
+            .unwrap()
+            .clone();
+        let back = rnea(&model, &mut data, &q, &v, ddq.as_slice())
+            .unwrap()
+            .clone();
+        assert_close(
+            &format!("{} rnea(fd(τ))", model.name()),
+            back.as_slice(),
+            &tau,
+            1e-9,
+        );
     }
 }
 
@@ -76,41 +103,80 @@ fn high_order_identities() {
         let full = rnea_derivatives(&model, &mut data, &q, &v, &a, &j, &s).unwrap();
         let (tau, dtau, ddtau) = (full.tau.clone(), full.dtau.clone(), full.ddtau.clone());
         let plain = rnea(&model, &mut data, &q, &v, &a).unwrap().clone();
-        assert_close(&format!("{name} tau"), tau.as_slice(), plain.as_slice(), 1e-12);
+        assert_close(
+            &format!("{name} tau"),
+            tau.as_slice(),
+            plain.as_slice(),
+            1e-12,
+        );
         // τ̇ is affine in the jerk with slope M: τ̇(e_i) − τ̇(0) = M e_i.
         let zero = vec![0.0; n];
-        let base = rnea_derivatives(&model, &mut data, &q, &v, &a, &zero, &s).unwrap().dtau.clone();
+        let base = rnea_derivatives(&model, &mut data, &q, &v, &a, &zero, &s)
+            .unwrap()
+            .dtau
+            .clone();
         for i in 0..n {
             let mut e = vec![0.0; n];
             e[i] = 1.0;
-            let d = rnea_derivatives(&model, &mut data, &q, &v, &a, &e, &s).unwrap().dtau - &base;
-            assert_close(&format!("{name} dtau column {i}"), d.as_slice(), m.column(i).as_slice(), 1e-11);
+            let d = rnea_derivatives(&model, &mut data, &q, &v, &a, &e, &s)
+                .unwrap()
+                .dtau
+                - &base;
+            assert_close(
+                &format!("{name} dtau column {i}"),
+                d.as_slice(),
+                m.column(i).as_slice(),
+                1e-11,
+            );
         }
         // The τ̇-only variant agrees with the full pass.
         let (t1, d1) = rnea_first_derivative(&model, &mut data, &q, &v, &a, &j).unwrap();
         assert_close("first-order tau", t1.as_slice(), tau.as_slice(), 1e-13);
         assert_close("first-order dtau", d1.as_slice(), dtau.as_slice(), 1e-13);
         // Gravity-free pass + gravity derivatives = full pass.
-        let nog = HighOrderOptions { gravity: false, second_derivative: true };
+        let nog = HighOrderOptions {
+            gravity: false,
+            second_derivative: true,
+        };
         let r = rnea_derivatives_with(&model, &mut data, &q, &v, &a, &j, Some(&s), nog).unwrap();
         let (t0, d0, dd0) = (r.tau.clone(), r.dtau.clone(), r.ddtau.clone());
         let (g, dg, ddg) = gravity_derivatives(&model, &mut data, &q, &v, &a).unwrap();
-        assert_close("tau = tau0 + g", (&t0 + g).as_slice(), tau.as_slice(), 1e-12);
-        assert_close("dtau = dtau0 + dg", (&d0 + dg).as_slice(), dtau.as_slice(), 1e-12);
-        assert_close("ddtau = ddtau0 + ddg", (&dd0 + ddg).as_slice(), ddtau.as_slice(), 1e-12);
+        assert_close(
+            "tau = tau0 + g",
+            (&t0 + g).as_slice(),
+            tau.as_slice(),
+            1e-12,
+        );
+        assert_close(
+            "dtau = dtau0 + dg",
+            (&d0 + dg).as_slice(),
+            dtau.as_slice(),
+            1e-12,
+        );
+        assert_close(
+            "ddtau = ddtau0 + ddg",
+            (&dd0 + ddg).as_slice(),
+            ddtau.as_slice(),
+            1e-12,
+        );
         // ġ = ∂g/∂q q̇.
         let dg = dg.clone();
         let jac = gravity_jacobian(&model, &mut data, &q).unwrap().clone();
         let dg2 = &jac * nalgebra::DVector::from_column_slice(&v);
         assert_close("dg = dg/dq v", dg2.as_slice(), dg.as_slice(), 1e-12);
         // Without gravity at v = a = 0: τ = 0, τ̇ = M q⁽³⁾, τ̈ = M q⁽⁴⁾; all vanish at rest.
-        let r = rnea_derivatives_with(&model, &mut data, &q, &zero, &zero, &j, Some(&s), nog).unwrap();
+        let r =
+            rnea_derivatives_with(&model, &mut data, &q, &zero, &zero, &j, Some(&s), nog).unwrap();
         assert!(r.tau.amax() < 1e-14, "{name}: tau0 at rest");
         let mj = &m * nalgebra::DVector::from_column_slice(&j);
         let ms = &m * nalgebra::DVector::from_column_slice(&s);
         assert_close("dtau0 at v=a=0", r.dtau.as_slice(), mj.as_slice(), 1e-12);
         assert_close("ddtau0 at v=a=0", r.ddtau.as_slice(), ms.as_slice(), 1e-12);
-        let r = rnea_derivatives_with(&model, &mut data, &q, &zero, &zero, &zero, Some(&zero), nog).unwrap();
-        assert!(r.tau.amax() == 0.0 && r.dtau.amax() == 0.0 && r.ddtau.amax() == 0.0, "{name}: all zero");
+        let r = rnea_derivatives_with(&model, &mut data, &q, &zero, &zero, &zero, Some(&zero), nog)
+            .unwrap();
+        assert!(
+            r.tau.amax() == 0.0 && r.dtau.amax() == 0.0 && r.ddtau.amax() == 0.0,
+            "{name}: all zero"
+        );
     }
 }

@@ -1,6 +1,11 @@
 //! flex-dyn against Pinocchio on real URDFs (Panda, UR5, Baxter): fixtures written by
 //! `scripts/gen_fixtures.py` (pin + example-robot-data) into `assets/fixtures/`.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing, clippy::panic)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
 
 use flex_dyn::{
     Data, Model, crba, forward_dynamics, forward_kinematics, gravity, gravity_derivatives,
@@ -85,8 +90,16 @@ fn matrix(rows: &[Vec<f64>]) -> DMatrix<f64> {
 fn check_robot(robot: &str) {
     let (fx, model) = load(robot);
     assert_eq!(model.nv(), fx.nv, "{robot}: nv");
-    assert_eq!(model.joint_names(), fx.joint_names.as_slice(), "{robot}: joint order");
-    assert_eq!(&model.parents()[1..], fx.parents.as_slice(), "{robot}: parents");
+    assert_eq!(
+        model.joint_names(),
+        fx.joint_names.as_slice(),
+        "{robot}: joint order"
+    );
+    assert_eq!(
+        &model.parents()[1..],
+        fx.parents.as_slice(),
+        "{robot}: parents"
+    );
     assert_eq!(model.gravity().as_slice(), fx.gravity.as_slice());
     for (k, l) in model.limits().iter().enumerate() {
         assert_eq!(l.lower, fx.lower[k], "{robot}: lower limit {k}");
@@ -100,7 +113,9 @@ fn check_robot(robot: &str) {
         assert_close("rnea", &ctx, tau.as_slice(), &s.tau, 1e-9);
         let g = gravity(&model, &mut data, &s.q).unwrap().clone();
         assert_close("gravity", &ctx, g.as_slice(), &s.g, 1e-9);
-        let nle = nonlinear_effects(&model, &mut data, &s.q, &s.v).unwrap().clone();
+        let nle = nonlinear_effects(&model, &mut data, &s.q, &s.v)
+            .unwrap()
+            .clone();
         assert_close("nle", &ctx, nle.as_slice(), &s.nle, 1e-9);
         let m = crba(&model, &mut data, &s.q).unwrap().clone();
         let mref = matrix(&s.m);
@@ -112,16 +127,34 @@ fn check_robot(robot: &str) {
         forward_kinematics(&model, &mut data, &s.q).unwrap();
         for (i, fr) in s.frames.iter().enumerate() {
             let o = &data.o_m_i[i + 1];
-            assert_close("fk translation", &ctx, o.translation.as_slice(), &fr.translation, 1e-9);
+            assert_close(
+                "fk translation",
+                &ctx,
+                o.translation.as_slice(),
+                &fr.translation,
+                1e-9,
+            );
             let r = matrix(&fr.rotation);
-            assert_close("fk rotation", &ctx, o.rotation.as_slice(), r.as_slice(), 1e-9);
+            assert_close(
+                "fk rotation",
+                &ctx,
+                o.rotation.as_slice(),
+                r.as_slice(),
+                1e-9,
+            );
         }
         let d = rnea_derivatives(&model, &mut data, &s.q, &s.v, &s.a, &s.jerk, &s.snap).unwrap();
         assert_close("high-order tau", &ctx, d.tau.as_slice(), &s.tau, 1e-9);
         assert_close("high-order dtau", &ctx, d.dtau.as_slice(), &s.dtau, 1e-9);
         assert_close("high-order ddtau", &ctx, d.ddtau.as_slice(), &s.ddtau, 1e-7);
         let (g2, dg, ddg) = gravity_derivatives(&model, &mut data, &s.q, &s.v, &s.a).unwrap();
-        assert_close("gravity (derivatives pass)", &ctx, g2.as_slice(), &s.g, 1e-9);
+        assert_close(
+            "gravity (derivatives pass)",
+            &ctx,
+            g2.as_slice(),
+            &s.g,
+            1e-9,
+        );
         assert_close("dg", &ctx, dg.as_slice(), &s.dg, 1e-9);
         assert_close("ddg", &ctx, ddg.as_slice(), &s.ddg, 1e-7);
         let jac = gravity_jacobian(&model, &mut data, &s.q).unwrap().clone();

@@ -1,0 +1,416 @@
+//! Regulation baselines for elastic joints from the 001 slides ("Regulation Control",
+//! 001_531fe8eb57572bd9.txt) and the introduction of 000_daacad520e10b47d.txt — all motor-side
+//! PD laws towards a link set-point q_d, with θ_d = q_d + K⁻¹g(q_d):
+//!
+//! - [`MotorPd`]: τ = K_P(q_d − θ) − K_D θ̇ (no gravity compensation; "PD control using only
+//!   motor variables", θ_d = q_d);
+//! - [`PdConstantGravity`]: τ = K_P(θ_d − θ) − K_D θ̇ + g(q_d) (Tomei);
+//! - [`PdOnlineGravity`]: τ = K_P(θ_d − θ) − K_D θ̇ + g(θ̃), θ̃ = θ − K⁻¹g(q_d) (De Luca,
+//!   Siciliano, Zollo);
+//! - [`PdQuasiStatic`]: τ = K_P(θ_d − θ) − K_D θ̇ + g(q̄(θ)), q̄ solving the quasi-static
+//!   relation g(q̄) + K(q̄ − θ) = 0 by Newton with warm start (Kugi, Ott et al.).
+//!
+//! They take the full [`ElasticState`] for a uniform interface but read only θ and θ̇.
+
+use flex_dyn::{Data, Model, gravity, gravity_jacobian};
+use nalgebra::{DMatrix, DVector};
+
+use crate::drives::ElasticDrives;
+use crate::elastic::{ElasticState, PdGains, check_input, check_output};
+use crate::error::{CtrlError, Result};
+use crate::linalg::lu_solve_in_place;
+
+/// Common part of the baselines: gains, set-point, θ_d and g(q_d).
+#[derive(Debug, Clone)]
+struct MotorPdCore {
+    model: Model,
+    drives: ElasticDrives,
+    gains: PdGains,
+    q_d: DVector<f64>,
+    theta_d: DVector<f64>,
+    g_d: DVector<f64>,
+    data: Data,
+    tau: DVector<f64>,
+}
+
+impl MotorPdCore {
+    fn new(model: &Model, drives: &ElasticDrives, gains: &PdGains, q_d: &[f64]) -> Result<Self> {
+        let n = model.nv();
+        drives.check_model(model)?;
+        gains.check(n)?;
+        let mut core = Self {
+            model: model.clone(),
+            drives: drives.clone(),
+            gains: gains.clone(),
+            q_d: DVector::zeros(n),
+            theta_d: DVector::zeros(n),
+            g_d: DVector::zeros(n),
+            data: Data::new(model),
+            tau: DVector::zeros(n),
+        };
+        core.set_target(q_d)?;
+        Ok(core)
+    }
+
+    fn set_target(&mut self, q_d: &[f64]) -> Result<()> {
+        check_input("q_d", q_d, self.q_d.len())?;
+        self.q_d.copy_from_slice(q_d);
+        let g = gravity(&self.model, &mut self.data, q_d)?;
+        self.g_d.copy_from(g);
+        for (i, t) in self.theta_d.iter_mut().enumerate() {
+            let k = self.drives.stiffness().get(i).copied().unwrap_or(1.0);
+            *t = q_d.get(i).copied().unwrap_or(0.0) + self.g_d.get(i).copied().unwrap_or(0.0) / k;
+        }
+        Ok(())
+    }
+
+    /// τ = K_P(target − θ) − K_D θ̇ + comp.
+    fn pd(&mut self, s: &ElasticState<'_>, use_theta_d: bool, comp: Comp<'_>) -> Result<()> {
+        let n = self.q_d.len();
+        s.check(n)?;
+        let target = if use_theta_d {
+            &self.theta_d
+        } else {
+            &self.q_d
+        };
+        for i in 0..n {
+            let (Some(t), Some(x), Some(th), Some(w), Some(kp), Some(kd)) = (
+                self.tau.get_mut(i),
+                target.get(i),
+                s.theta.get(i),
+                s.dtheta.get(i),
+                self.gains.kp().get(i),
+                self.gains.kd().get(i),
+            ) else {
+                continue;
+            };
+            let c = match comp {
+                Comp::Zero => 0.0,
+                Comp::TargetGravity => self.g_d.get(i).copied().unwrap_or(0.0),
+                Comp::Vector(v) => v.get(i).copied().unwrap_or(0.0),
+            };
+            *t = kp * (x - th) - kd * w + c;
+        }
+        check_output("torque", &self.tau)
+    }
+}
+
+/// The gravity compensation term of a baseline.
+#[derive(Clone, Copy)]
+enum Comp<'a> {
+    Zero,
+    TargetGravity,
+    Vector(&'a DVector<f64>),
+}
+
+macro_rules! baseline_common {
+    () => {
+        /// Change the set-point q_d (recomputes θ_d and g(q_d); allocation-free).
+        pub fn set_target(&mut self, q_d: &[f64]) -> Result<()> {
+            self.core.set_target(q_d)
+        }
+
+        /// The motor reference θ_d = q_d + K⁻¹g(q_d).
+        pub fn motor_reference(&self) -> &DVector<f64> {
+            &self.core.theta_d
+        }
+    };
+}
+
+/// Motor PD without gravity compensation: τ = K_P(q_d − θ) − K_D θ̇ (001 slides, "PD control
+/// using only motor variables", θ_d = q_d). Regulates exactly only without gravity.
+#[derive(Debug, Clone)]
+pub struct MotorPd {
+    core: MotorPdCore,
+}
+
+impl MotorPd {
+    /// Build the law towards q_d.
+    pub fn new(
+        model: &Model,
+        drives: &ElasticDrives,
+        gains: &PdGains,
+        q_d: &[f64],
+    ) -> Result<Self> {
+        Ok(Self {
+            core: MotorPdCore::new(model, drives, gains, q_d)?,
+        })
+    }
+
+    baseline_common!();
+
+    /// Motor torque at the measured state.
+    pub fn compute(&mut self, s: &ElasticState<'_>) -> Result<&DVector<f64>> {
+        self.core.pd(s, false, Comp::Zero)?;
+        Ok(&self.core.tau)
+    }
+}
+
+/// PD with constant gravity compensation: τ = K_P(θ_d − θ) − K_D θ̇ + g(q_d),
+/// θ_d = q_d + K⁻¹g(q_d) (001 slides; intro of 000_daacad520e10b47d.txt, ref. [7]).
+#[derive(Debug, Clone)]
+pub struct PdConstantGravity {
+    core: MotorPdCore,
+}
+
+impl PdConstantGravity {
+    /// Build the law towards q_d.
+    pub fn new(
+        model: &Model,
+        drives: &ElasticDrives,
+        gains: &PdGains,
+        q_d: &[f64],
+    ) -> Result<Self> {
+        Ok(Self {
+            core: MotorPdCore::new(model, drives, gains, q_d)?,
+        })
+    }
+
+    baseline_common!();
+
+    /// Motor torque at the measured state.
+    pub fn compute(&mut self, s: &ElasticState<'_>) -> Result<&DVector<f64>> {
+        self.core.pd(s, true, Comp::TargetGravity)?;
+        Ok(&self.core.tau)
+    }
+}
+
+/// PD with on-line gravity compensation: τ = K_P(θ_d − θ) − K_D θ̇ + g(θ̃),
+/// θ̃ = θ − K⁻¹g(q_d) (001 slides; 000_daacad520e10b47d.txt ref. [8]).
+#[derive(Debug, Clone)]
+pub struct PdOnlineGravity {
+    core: MotorPdCore,
+    theta_tilde: DVector<f64>,
+    comp: DVector<f64>,
+}
+
+impl PdOnlineGravity {
+    /// Build the law towards q_d.
+    pub fn new(
+        model: &Model,
+        drives: &ElasticDrives,
+        gains: &PdGains,
+        q_d: &[f64],
+    ) -> Result<Self> {
+        let n = model.nv();
+        Ok(Self {
+            core: MotorPdCore::new(model, drives, gains, q_d)?,
+            theta_tilde: DVector::zeros(n),
+            comp: DVector::zeros(n),
+        })
+    }
+
+    baseline_common!();
+
+    /// Motor torque at the measured state.
+    pub fn compute(&mut self, s: &ElasticState<'_>) -> Result<&DVector<f64>> {
+        let n = self.comp.len();
+        check_input("theta", s.theta, n)?;
+        for (i, t) in self.theta_tilde.iter_mut().enumerate() {
+            let k = self.core.drives.stiffness().get(i).copied().unwrap_or(1.0);
+            *t = s.theta.get(i).copied().unwrap_or(0.0)
+                - self.core.g_d.get(i).copied().unwrap_or(0.0) / k;
+        }
+        let g = gravity(
+            &self.core.model,
+            &mut self.core.data,
+            self.theta_tilde.as_slice(),
+        )?;
+        self.comp.copy_from(g);
+        self.core.pd(s, true, Comp::Vector(&self.comp))?;
+        Ok(&self.core.tau)
+    }
+}
+
+/// Newton settings of [`PdQuasiStatic`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QuasiStaticOptions {
+    /// Maximum Newton iterations per call.
+    pub max_iterations: usize,
+    /// Convergence when ‖g(q̄) + K(q̄ − θ)‖∞ ≤ `tolerance` · max(1, ‖Kθ‖∞).
+    pub tolerance: f64,
+}
+
+impl Default for QuasiStaticOptions {
+    fn default() -> Self {
+        Self {
+            max_iterations: 30,
+            tolerance: 1e-12,
+        }
+    }
+}
+
+/// PD with quasi-static gravity compensation: τ = K_P(θ_d − θ) − K_D θ̇ + g(q̄(θ)), where
+/// q̄(θ) solves g(q̄) + K(q̄ − θ) = 0 (001 slides, "quasi-static estimate q̄(θ)";
+/// 000_daacad520e10b47d.txt ref. [9]) by Newton with Jacobian ∂g/∂q + K, warm-started from the
+/// previous solution (the first call starts from θ), with backtracking on the residual.
+/// Non-convergence within the iteration bound → [`CtrlError::NoConvergence`].
+#[derive(Debug, Clone)]
+pub struct PdQuasiStatic {
+    core: MotorPdCore,
+    options: QuasiStaticOptions,
+    q_bar: DVector<f64>,
+    trial: DVector<f64>,
+    residual: DVector<f64>,
+    step: DVector<f64>,
+    jac: DMatrix<f64>,
+    comp: DVector<f64>,
+    warm: bool,
+    iterations: usize,
+    last_residual: f64,
+}
+
+impl PdQuasiStatic {
+    /// Build the law towards q_d with default Newton options.
+    pub fn new(
+        model: &Model,
+        drives: &ElasticDrives,
+        gains: &PdGains,
+        q_d: &[f64],
+    ) -> Result<Self> {
+        Self::with_options(model, drives, gains, q_d, QuasiStaticOptions::default())
+    }
+
+    /// Build the law with explicit Newton options.
+    pub fn with_options(
+        model: &Model,
+        drives: &ElasticDrives,
+        gains: &PdGains,
+        q_d: &[f64],
+        options: QuasiStaticOptions,
+    ) -> Result<Self> {
+        let n = model.nv();
+        if options.max_iterations == 0 || options.tolerance.is_nan() || options.tolerance <= 0.0 {
+            return Err(CtrlError::InvalidParameter {
+                what: "quasi-static Newton options".into(),
+                value: options.tolerance,
+                reason: "need max_iterations ≥ 1 and tolerance > 0",
+            });
+        }
+        Ok(Self {
+            core: MotorPdCore::new(model, drives, gains, q_d)?,
+            options,
+            q_bar: DVector::zeros(n),
+            trial: DVector::zeros(n),
+            residual: DVector::zeros(n),
+            step: DVector::zeros(n),
+            jac: DMatrix::zeros(n, n),
+            comp: DVector::zeros(n),
+            warm: false,
+            iterations: 0,
+            last_residual: 0.0,
+        })
+    }
+
+    baseline_common!();
+
+    /// Forget the warm start (the next call starts from θ).
+    pub fn reset(&mut self) {
+        self.warm = false;
+    }
+
+    /// Newton iterations of the last call.
+    pub fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    /// Final residual ‖g(q̄) + K(q̄ − θ)‖∞ of the last call.
+    pub fn residual(&self) -> f64 {
+        self.last_residual
+    }
+
+    /// q̄(θ) of the last call.
+    pub fn quasi_static_position(&self) -> &DVector<f64> {
+        &self.q_bar
+    }
+
+    fn residual_at(&mut self, x_is_trial: bool, theta: &[f64]) -> Result<f64> {
+        let x = if x_is_trial { &self.trial } else { &self.q_bar };
+        let g = gravity(&self.core.model, &mut self.core.data, x.as_slice())?;
+        let mut norm = 0.0f64;
+        for (i, r) in self.residual.iter_mut().enumerate() {
+            let k = self.core.drives.stiffness().get(i).copied().unwrap_or(0.0);
+            *r = g.get(i).copied().unwrap_or(0.0)
+                + k * (x.get(i).copied().unwrap_or(0.0) - theta.get(i).copied().unwrap_or(0.0));
+            norm = norm.max(r.abs());
+        }
+        Ok(norm)
+    }
+
+    /// Solve g(q̄) + K(q̄ − θ) = 0 for q̄ (warm-started); returns the iteration count.
+    pub fn solve_quasi_static(&mut self, theta: &[f64]) -> Result<usize> {
+        let n = self.q_bar.len();
+        check_input("theta", theta, n)?;
+        if !self.warm {
+            self.q_bar.copy_from_slice(theta);
+        }
+        let scale = theta
+            .iter()
+            .zip(self.core.drives.stiffness().iter())
+            .fold(1.0f64, |m, (t, k)| m.max((t * k).abs()));
+        let tol = self.options.tolerance * scale;
+        let mut norm = self.residual_at(false, theta)?;
+        let mut it = 0;
+        while norm > tol {
+            if it >= self.options.max_iterations {
+                self.warm = false;
+                self.iterations = it;
+                self.last_residual = norm;
+                return Err(CtrlError::NoConvergence {
+                    iterations: it,
+                    residual: norm,
+                });
+            }
+            it += 1;
+            let jac =
+                gravity_jacobian(&self.core.model, &mut self.core.data, self.q_bar.as_slice())?;
+            self.jac.copy_from(jac);
+            for (i, k) in self.core.drives.stiffness().iter().enumerate() {
+                if let Some(d) = self.jac.get_mut((i, i)) {
+                    *d += k;
+                }
+            }
+            for (s, r) in self.step.iter_mut().zip(self.residual.iter()) {
+                *s = -r;
+            }
+            lu_solve_in_place(
+                &mut self.jac,
+                self.step.as_mut_slice(),
+                "quasi-static Jacobian ∂g/∂q + K",
+            )?;
+            // Backtracking: halve the step until the residual decreases.
+            let mut lambda = 1.0;
+            loop {
+                for ((t, q), s) in self
+                    .trial
+                    .iter_mut()
+                    .zip(self.q_bar.iter())
+                    .zip(self.step.iter())
+                {
+                    *t = q + lambda * s;
+                }
+                let trial_norm = self.residual_at(true, theta)?;
+                if trial_norm < norm || lambda < 1e-4 {
+                    norm = trial_norm;
+                    break;
+                }
+                lambda *= 0.5;
+            }
+            self.q_bar.copy_from(&self.trial);
+        }
+        self.warm = true;
+        self.iterations = it;
+        self.last_residual = norm;
+        Ok(it)
+    }
+
+    /// Motor torque at the measured state.
+    pub fn compute(&mut self, s: &ElasticState<'_>) -> Result<&DVector<f64>> {
+        s.check(self.q_bar.len())?;
+        self.solve_quasi_static(s.theta)?;
+        let g = gravity(&self.core.model, &mut self.core.data, self.q_bar.as_slice())?;
+        self.comp.copy_from(g);
+        self.core.pd(s, true, Comp::Vector(&self.comp))?;
+        Ok(&self.core.tau)
+    }
+}

@@ -1,0 +1,105 @@
+//! Zero heap allocations in every elastic-joint controller's `compute` after construction.
+#![allow(unsafe_code)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use flex_ctrl::{
+    CancellingPd, ElasticDrives, ElasticState, FeedbackLinearization, Feedforward, FlGains,
+    GravityCancellation, LinearTracking, MotorPd, PdConstantGravity, PdGains, PdOnlineGravity,
+    PdQuasiStatic, Reference,
+};
+use flex_dyn::samples;
+
+thread_local! { static COUNT: Cell<usize> = const { Cell::new(0) }; }
+struct Counting;
+// SAFETY: forwards to `System`, counting on the current thread only.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count(f: impl FnOnce()) -> usize {
+    let before = COUNT.with(|c| c.get());
+    f();
+    COUNT.with(|c| c.get()) - before
+}
+
+#[test]
+fn every_compute_is_allocation_free() {
+    let model = samples::panda_arm().unwrap();
+    let n = model.nv();
+    let drives = ElasticDrives::uniform(n, 0.5, 5000.0, 0.1, 0.2).unwrap();
+    let gains = PdGains::uniform(n, 100.0, 10.0).unwrap();
+    let qd = vec![0.2; n];
+    let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
+    let th: Vec<f64> = q.iter().map(|x| x + 0.001).collect();
+    let v: Vec<f64> = (0..n).map(|i| 0.3 - 0.1 * i as f64).collect();
+    let s = ElasticState {
+        q: &q,
+        theta: &th,
+        dq: &v,
+        dtheta: &v,
+    };
+    let r = Reference {
+        q: &qd,
+        dq: &v,
+        ddq: &v,
+        d3q: &v,
+        d4q: &v,
+    };
+    let mut gc = GravityCancellation::new(&model, &drives).unwrap();
+    let mut cpd = CancellingPd::new(&model, &drives, &gains, &qd).unwrap();
+    let mut mpd = MotorPd::new(&model, &drives, &gains, &qd).unwrap();
+    let mut cg = PdConstantGravity::new(&model, &drives, &gains, &qd).unwrap();
+    let mut og = PdOnlineGravity::new(&model, &drives, &gains, &qd).unwrap();
+    let mut qs = PdQuasiStatic::new(&model, &drives, &gains, &qd).unwrap();
+    let mut fl =
+        FeedbackLinearization::new(&model, &drives, &FlGains::from_pole(n, 20.0).unwrap()).unwrap();
+    let mut ff = Feedforward::new(&model, &drives).unwrap();
+    let mut lt = LinearTracking::new(&model, &drives, &gains).unwrap();
+    let mut all = || {
+        gc.compute(&s, &v).unwrap();
+        gc.gravity_torque(&s).unwrap();
+        cpd.compute(&s).unwrap();
+        cpd.set_target(&qd).unwrap();
+        mpd.compute(&s).unwrap();
+        cg.compute(&s).unwrap();
+        og.compute(&s).unwrap();
+        qs.compute(&s).unwrap();
+        qs.set_target(&qd).unwrap();
+        fl.compute(&s, &r).unwrap();
+        fl.compute_with_input(&s, &v).unwrap();
+        ff.compute(&r).unwrap();
+        lt.compute(&s, &r).unwrap();
+        // Error paths do not allocate either.
+        assert!(gc.compute(&ElasticState { q: &q[1..], ..s }, &v).is_err());
+    };
+    all();
+    let c = count(|| {
+        for _ in 0..3 {
+            all();
+        }
+    });
+    assert_eq!(c, 0, "{c} allocations in the controllers' compute");
+}

@@ -1,0 +1,98 @@
+//! The error type of flex-sim (DESIGN §2.3: one `thiserror` enum per crate, named fields).
+
+use flex_ctrl::CtrlError;
+use flex_dyn::DynError;
+
+/// Every way a flex-sim call can fail. Library code returns these instead of panicking.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// A vector has the wrong size (state, input, record field, joint-name list, …).
+    #[error("{what}: expected size {expected}, got {got}")]
+    DimensionMismatch {
+        /// Which quantity.
+        what: &'static str,
+        /// The size that was required.
+        expected: usize,
+        /// The size that was found.
+        got: usize,
+    },
+    /// A state, state derivative, controller output or logged value is NaN or ±inf.
+    #[error("{what} is not finite (NaN or inf) at t = {t} s")]
+    NonFinite {
+        /// Which quantity (`"state"`, `"state derivative"`, `"controller output"`, a field name).
+        what: &'static str,
+        /// Simulated time [s] at which it was detected (for an RK4 stage: the stage time).
+        t: f64,
+    },
+    /// A simulation or logging option is out of range (dt ≤ 0, a control period that is not an
+    /// integer multiple of dt, `log_every` = 0, a call out of order, …).
+    #[error("invalid option {what}: {reason}")]
+    InvalidOption {
+        /// Which option.
+        what: &'static str,
+        /// The rule it breaks.
+        reason: String,
+    },
+    /// No scenario has this name (DESIGN §5 lists the names).
+    #[error("unknown scenario `{name}`")]
+    UnknownScenario {
+        /// The name that was asked for.
+        name: String,
+    },
+    /// The MCAP writer or reader failed for a reason other than I/O (malformed file, bad JSON,
+    /// write after `finish()`, …).
+    #[error("MCAP: {reason}")]
+    Mcap {
+        /// What went wrong.
+        reason: String,
+    },
+    /// A file could not be created, written, flushed or read.
+    #[error("I/O error on {path}: {reason}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The operating system's message.
+        reason: String,
+    },
+    /// An error from a controller (flex-ctrl).
+    #[error(transparent)]
+    Ctrl(#[from] CtrlError),
+    /// An error from the dynamics layer (flex-dyn).
+    #[error(transparent)]
+    Dyn(#[from] DynError),
+}
+
+/// Result alias of flex-sim.
+pub type Result<T> = core::result::Result<T, SimError>;
+
+impl SimError {
+    /// Shorthand for [`SimError::InvalidOption`].
+    pub fn invalid_option(what: &'static str, reason: impl Into<String>) -> Self {
+        SimError::InvalidOption {
+            what,
+            reason: reason.into(),
+        }
+    }
+}
+
+/// `Err(DimensionMismatch)` unless `got == expected`.
+pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Result<()> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(SimError::DimensionMismatch {
+            what,
+            expected,
+            got,
+        })
+    }
+}
+
+/// `Err(NonFinite { what, t })` if any entry of `v` is NaN or ±inf.
+pub(crate) fn check_finite(what: &'static str, t: f64, v: &[f64]) -> Result<()> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(SimError::NonFinite { what, t })
+    }
+}

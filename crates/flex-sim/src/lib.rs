@@ -1,0 +1,30 @@
+//! flex-sim: plants, fixed-step RK4, the papers' scenarios and MCAP logging (DESIGN §1, §5, §6).
+//!
+//! Simulation infrastructure:
+//! * module [`rk4`]: the [`Plant`] / [`Controller`] traits, the allocation-free fixed-step RK4
+//!   integrator [`Rk4`] with continuous or sampled (zero-order-hold) control, the run drivers
+//!   [`Sim`] and [`TwinSim`] (the gravity-loaded plant beside its gravity-free twin, DESIGN §5);
+//! * module [`sink`]: where results go — the [`Sink`] trait, [`MemorySink`], [`NullSink`], [`TeeSink`];
+//! * module [`mcap_sink`]: [`McapSink`], the crash-tolerant MCAP writer of DESIGN §6, and the readers
+//!   [`read_mcap`] / [`read_mcap_lenient`];
+//! * module [`error`]: [`SimError`].
+
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod mcap_sink;
+pub mod rk4;
+pub mod sink;
+
+pub use error::{Result, SimError};
+pub use mcap_sink::{
+    McapCompression, McapLog, McapOptions, McapSink, read_mcap, read_mcap_lenient,
+};
+pub use rk4::{
+    ControlMode, Controller, FnController, Plant, ReferenceSignal, Rk4, RunStats, Sim, TwinSim,
+    ZeroController,
+};
+pub use sink::{
+    Channel, ChannelLog, Field, MemorySink, Meta, NullSink, Record, Sample, SampleDims, SampleMut,
+    Series, Sink, TeeSink,
+};

@@ -1,0 +1,681 @@
+//! Where simulation results go: the [`Sink`] trait, the [`Record`] it receives, and the
+//! in-memory, null and fan-out sinks (DESIGN §6).
+//!
+//! A record is a flat snapshot of one system at one simulated time: link positions `q` and
+//! velocities `dq`, motor positions `theta` and velocities `dtheta`, motor torques `tau`
+//! (the plant input) and transmission `stiffness` σ = ∂τ_e/∂φ (DESIGN §2.5). For antagonistic
+//! joints the motor-side slices list all first motors, then all second motors (DESIGN §6).
+//! The sizes are whatever the plant reports in [`SampleDims`]; a slice that does not apply is
+//! empty.
+//!
+//! The integrator never touches files: [`crate::rk4::Sim::run`] hands records to a sink
+//! between steps, never inside [`crate::rk4::Rk4::step`].
+
+use std::collections::BTreeMap;
+
+use crate::error::{Result, SimError};
+
+/// Which stream a record belongs to (the MCAP topics of DESIGN §6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Channel {
+    /// The gravity-loaded plant under the controller being verified (MCAP `/robot`).
+    Robot,
+    /// The gravity-free twin integrated beside it with matched initial conditions (DESIGN §5;
+    /// MCAP `/twin`).
+    Twin,
+    /// A reference trajectory q_d(t), θ_d(t), … where the scenario has one (MCAP `/reference`).
+    Reference,
+}
+
+impl Channel {
+    /// All channels, in a fixed order.
+    pub const ALL: [Channel; 3] = [Channel::Robot, Channel::Twin, Channel::Reference];
+
+    /// The MCAP topic: `"/robot"`, `"/twin"` or `"/reference"`.
+    pub fn topic(self) -> &'static str {
+        match self {
+            Channel::Robot => "/robot",
+            Channel::Twin => "/twin",
+            Channel::Reference => "/reference",
+        }
+    }
+
+    /// The channel whose MCAP topic is `topic`, if any.
+    pub fn from_topic(topic: &str) -> Option<Channel> {
+        Channel::ALL.into_iter().find(|c| c.topic() == topic)
+    }
+
+    /// Position of this channel in [`Channel::ALL`].
+    pub(crate) fn index(self) -> usize {
+        match self {
+            Channel::Robot => 0,
+            Channel::Twin => 1,
+            Channel::Reference => 2,
+        }
+    }
+}
+
+/// The six flat fields of a record, in their canonical order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Field {
+    /// Link positions q.
+    Q,
+    /// Link velocities q̇.
+    Dq,
+    /// Motor positions θ (antagonistic: all first motors, then all second motors).
+    Theta,
+    /// Motor velocities θ̇ (same order as θ).
+    Dtheta,
+    /// Motor torques τ, the plant input (same order as θ).
+    Tau,
+    /// Transmission stiffness σ = ∂τ_e/∂φ (per transmission, or per joint for a total stiffness).
+    Stiffness,
+}
+
+impl Field {
+    /// All fields, in the order they appear in a record and in the MCAP JSON messages.
+    pub const ALL: [Field; 6] = [
+        Field::Q,
+        Field::Dq,
+        Field::Theta,
+        Field::Dtheta,
+        Field::Tau,
+        Field::Stiffness,
+    ];
+
+    /// The JSON key: `"q"`, `"dq"`, `"theta"`, `"dtheta"`, `"tau"` or `"stiffness"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Field::Q => "q",
+            Field::Dq => "dq",
+            Field::Theta => "theta",
+            Field::Dtheta => "dtheta",
+            Field::Tau => "tau",
+            Field::Stiffness => "stiffness",
+        }
+    }
+}
+
+/// Run-level information given to a sink once, by [`Sink::begin`], before any record.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Meta {
+    /// Scenario name (DESIGN §5), e.g. `"elastic-cancel"`.
+    pub scenario: String,
+    /// Joint names in joint order (DESIGN §2.6), one per entry of `q`; published with the
+    /// positions on MCAP `/joint_states`.
+    pub joint_names: Vec<String>,
+    /// Free-form key/value pairs (parameters, units, …) stored as MCAP channel metadata.
+    pub extra: BTreeMap<String, String>,
+}
+
+impl Meta {
+    /// Metadata with the given scenario name and joint names.
+    pub fn new(scenario: impl Into<String>, joint_names: Vec<String>) -> Self {
+        Meta {
+            scenario: scenario.into(),
+            joint_names,
+            extra: BTreeMap::new(),
+        }
+    }
+
+    /// Metadata with joints named `joint1`, …, `jointN` (for models built from numbers, like the
+    /// single link of Sect. 2.1 of 000_daacad520e10b47d.txt, that have no URDF names).
+    pub fn with_default_joint_names(scenario: impl Into<String>, n: usize) -> Self {
+        Meta::new(scenario, (1..=n).map(|i| format!("joint{i}")).collect())
+    }
+
+    /// Adds one `extra` key/value pair.
+    pub fn with_extra(mut self, key: impl Into<String>, value: impl Into<String>) -> Self {
+        self.extra.insert(key.into(), value.into());
+        self
+    }
+}
+
+/// One snapshot handed to a sink: channel, simulated time and the six flat fields (borrowed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Record<'a> {
+    /// Which stream.
+    pub channel: Channel,
+    /// Simulated time [s].
+    pub t: f64,
+    /// Link positions q.
+    pub q: &'a [f64],
+    /// Link velocities q̇.
+    pub dq: &'a [f64],
+    /// Motor positions θ.
+    pub theta: &'a [f64],
+    /// Motor velocities θ̇.
+    pub dtheta: &'a [f64],
+    /// Motor torques τ (plant input).
+    pub tau: &'a [f64],
+    /// Transmission stiffness σ.
+    pub stiffness: &'a [f64],
+}
+
+impl<'a> Record<'a> {
+    /// The slice of one field.
+    pub fn field(&self, field: Field) -> &'a [f64] {
+        match field {
+            Field::Q => self.q,
+            Field::Dq => self.dq,
+            Field::Theta => self.theta,
+            Field::Dtheta => self.dtheta,
+            Field::Tau => self.tau,
+            Field::Stiffness => self.stiffness,
+        }
+    }
+
+    /// `Err(NonFinite { what: field name, t })` if `t` or any value is NaN or ±inf.
+    pub fn check_finite(&self) -> Result<()> {
+        if !self.t.is_finite() {
+            return Err(SimError::NonFinite {
+                what: "t",
+                t: self.t,
+            });
+        }
+        for f in Field::ALL {
+            crate::error::check_finite(f.name(), self.t, self.field(f))?;
+        }
+        Ok(())
+    }
+}
+
+/// Sizes of the logged fields of a plant or reference (`dq` has the size of `q`, `dtheta` the
+/// size of `theta`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SampleDims {
+    /// Entries of `q` and `dq`.
+    pub q: usize,
+    /// Entries of `theta` and `dtheta`.
+    pub theta: usize,
+    /// Entries of `tau`.
+    pub tau: usize,
+    /// Entries of `stiffness`.
+    pub stiffness: usize,
+}
+
+impl SampleDims {
+    /// Dimensions of an n-joint elastic-joint robot: q, θ, τ, σ all of size n (model (1–2) of
+    /// 000_daacad520e10b47d.txt).
+    pub fn elastic(n: usize) -> Self {
+        SampleDims {
+            q: n,
+            theta: n,
+            tau: n,
+            stiffness: n,
+        }
+    }
+
+    /// Dimensions of an n-joint antagonistic robot (two motors per joint, Sect. 5–6 of
+    /// 000_daacad520e10b47d.txt): q of size n, θ and τ of size 2n, σ of size 2n (one per
+    /// transmission, first motors then second motors).
+    pub fn antagonistic(n: usize) -> Self {
+        SampleDims {
+            q: n,
+            theta: 2 * n,
+            tau: 2 * n,
+            stiffness: 2 * n,
+        }
+    }
+
+    /// Size of one field.
+    pub fn of(&self, field: Field) -> usize {
+        match field {
+            Field::Q | Field::Dq => self.q,
+            Field::Theta | Field::Dtheta => self.theta,
+            Field::Tau => self.tau,
+            Field::Stiffness => self.stiffness,
+        }
+    }
+}
+
+/// Mutable views of the six fields, filled in by a plant's `observe` (or a reference). The
+/// slices have exactly the sizes of the plant's [`SampleDims`].
+#[derive(Debug)]
+pub struct SampleMut<'a> {
+    /// Link positions q.
+    pub q: &'a mut [f64],
+    /// Link velocities q̇.
+    pub dq: &'a mut [f64],
+    /// Motor positions θ.
+    pub theta: &'a mut [f64],
+    /// Motor velocities θ̇.
+    pub dtheta: &'a mut [f64],
+    /// Motor torques τ.
+    pub tau: &'a mut [f64],
+    /// Transmission stiffness σ.
+    pub stiffness: &'a mut [f64],
+}
+
+/// An owned snapshot buffer, allocated once from [`SampleDims`] and reused for every sample.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Sample {
+    dims: SampleDims,
+    q: Vec<f64>,
+    dq: Vec<f64>,
+    theta: Vec<f64>,
+    dtheta: Vec<f64>,
+    tau: Vec<f64>,
+    stiffness: Vec<f64>,
+}
+
+impl Sample {
+    /// A zeroed sample of the given sizes (the only allocation).
+    pub fn new(dims: SampleDims) -> Self {
+        Sample {
+            dims,
+            q: vec![0.0; dims.q],
+            dq: vec![0.0; dims.q],
+            theta: vec![0.0; dims.theta],
+            dtheta: vec![0.0; dims.theta],
+            tau: vec![0.0; dims.tau],
+            stiffness: vec![0.0; dims.stiffness],
+        }
+    }
+
+    /// The sizes.
+    pub fn dims(&self) -> SampleDims {
+        self.dims
+    }
+
+    /// Mutable views of the fields, for `observe`.
+    pub fn as_mut(&mut self) -> SampleMut<'_> {
+        SampleMut {
+            q: &mut self.q,
+            dq: &mut self.dq,
+            theta: &mut self.theta,
+            dtheta: &mut self.dtheta,
+            tau: &mut self.tau,
+            stiffness: &mut self.stiffness,
+        }
+    }
+
+    /// A record borrowing this sample.
+    pub fn record(&self, channel: Channel, t: f64) -> Record<'_> {
+        Record {
+            channel,
+            t,
+            q: &self.q,
+            dq: &self.dq,
+            theta: &self.theta,
+            dtheta: &self.dtheta,
+            tau: &self.tau,
+            stiffness: &self.stiffness,
+        }
+    }
+}
+
+/// Receives the results of a run (DESIGN §6).
+///
+/// Protocol: [`begin`](Sink::begin) once, then any number of [`record`](Sink::record) calls in
+/// non-decreasing simulated time per channel, then [`finish`](Sink::finish) once. `finish`
+/// reports errors that buffered sinks could only detect at the end (a full disk, …); never skip
+/// it. The runners of [`crate::rk4`] only call `record`; whoever owns the sink calls `begin`
+/// and `finish`, so that several runs can be written into one sink.
+pub trait Sink {
+    /// Called once before any record with the run's metadata (scenario, joint names).
+    fn begin(&mut self, meta: &Meta) -> Result<()>;
+    /// Receives one record. The slices are only borrowed for the call.
+    fn record(&mut self, record: &Record<'_>) -> Result<()>;
+    /// Called once after the last record; completes and closes the output.
+    fn finish(&mut self) -> Result<()>;
+}
+
+impl<S: Sink + ?Sized> Sink for &mut S {
+    fn begin(&mut self, meta: &Meta) -> Result<()> {
+        (**self).begin(meta)
+    }
+    fn record(&mut self, record: &Record<'_>) -> Result<()> {
+        (**self).record(record)
+    }
+    fn finish(&mut self) -> Result<()> {
+        (**self).finish()
+    }
+}
+
+impl<S: Sink + ?Sized> Sink for Box<S> {
+    fn begin(&mut self, meta: &Meta) -> Result<()> {
+        (**self).begin(meta)
+    }
+    fn record(&mut self, record: &Record<'_>) -> Result<()> {
+        (**self).record(record)
+    }
+    fn finish(&mut self) -> Result<()> {
+        (**self).finish()
+    }
+}
+
+/// A sink that discards everything (for benchmarks and allocation tests). Never allocates.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct NullSink {
+    records: u64,
+}
+
+impl NullSink {
+    /// A new null sink.
+    pub fn new() -> Self {
+        NullSink { records: 0 }
+    }
+
+    /// How many records it was handed.
+    pub fn records(&self) -> u64 {
+        self.records
+    }
+}
+
+impl Sink for NullSink {
+    fn begin(&mut self, _meta: &Meta) -> Result<()> {
+        Ok(())
+    }
+    fn record(&mut self, _record: &Record<'_>) -> Result<()> {
+        self.records = self.records.saturating_add(1);
+        Ok(())
+    }
+    fn finish(&mut self) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// Forwards everything to two sinks (e.g. a [`MemorySink`] for the Python arrays and an
+/// [`crate::mcap_sink::McapSink`] for the file).
+#[derive(Debug, Default)]
+pub struct TeeSink<A, B> {
+    /// The first sink.
+    pub first: A,
+    /// The second sink.
+    pub second: B,
+}
+
+impl<A: Sink, B: Sink> TeeSink<A, B> {
+    /// Fans out to `first` and `second`.
+    pub fn new(first: A, second: B) -> Self {
+        TeeSink { first, second }
+    }
+
+    /// The two sinks back.
+    pub fn into_inner(self) -> (A, B) {
+        (self.first, self.second)
+    }
+}
+
+impl<A: Sink, B: Sink> Sink for TeeSink<A, B> {
+    fn begin(&mut self, meta: &Meta) -> Result<()> {
+        self.first.begin(meta)?;
+        self.second.begin(meta)
+    }
+    fn record(&mut self, record: &Record<'_>) -> Result<()> {
+        self.first.record(record)?;
+        self.second.record(record)
+    }
+    /// Finishes both sinks, even if the first fails; returns the first error.
+    fn finish(&mut self) -> Result<()> {
+        let a = self.first.finish();
+        let b = self.second.finish();
+        a.and(b)
+    }
+}
+
+/// A growable table of rows of equal width, stored flat row-major (ready for a numpy
+/// `(rows, width)` array).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Series {
+    width: Option<usize>,
+    rows: usize,
+    data: Vec<f64>,
+}
+
+impl Series {
+    /// An empty series (usable in `const`/`static` contexts).
+    pub const EMPTY: Series = Series {
+        width: None,
+        rows: 0,
+        data: Vec::new(),
+    };
+
+    /// Row width (0 before the first row).
+    pub fn width(&self) -> usize {
+        self.width.unwrap_or(0)
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.rows
+    }
+
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.rows == 0
+    }
+
+    /// All values, row-major (`len() * width()` of them).
+    pub fn as_flat(&self) -> &[f64] {
+        &self.data
+    }
+
+    /// Row `i`, if it exists.
+    pub fn row(&self, i: usize) -> Option<&[f64]> {
+        if i >= self.rows {
+            return None;
+        }
+        let w = self.width();
+        let start = i.checked_mul(w)?;
+        self.data.get(start..start.checked_add(w)?)
+    }
+
+    /// Iterates over the rows.
+    pub fn rows(&self) -> impl Iterator<Item = &[f64]> + '_ {
+        (0..self.rows).map(move |i| self.row(i).unwrap_or(&[]))
+    }
+
+    /// Column `j` (entry `j` of every row), if `j < width()`.
+    pub fn column(&self, j: usize) -> Option<Vec<f64>> {
+        if j >= self.width() {
+            return None;
+        }
+        Some(self.rows().filter_map(|r| r.get(j).copied()).collect())
+    }
+
+    /// Appends a row. The first row fixes the width; a later row of another width is a
+    /// `DimensionMismatch` named `what`.
+    pub fn push(&mut self, what: &'static str, row: &[f64]) -> Result<()> {
+        match self.width {
+            None => self.width = Some(row.len()),
+            Some(w) => crate::error::check_len(what, w, row.len())?,
+        }
+        self.data.extend_from_slice(row);
+        self.rows += 1;
+        Ok(())
+    }
+
+    /// Reserves room for `rows` more rows of `width` values.
+    pub fn reserve(&mut self, rows: usize, width: usize) {
+        self.data.reserve(rows.saturating_mul(width));
+    }
+}
+
+/// All records of one channel, column by column.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ChannelLog {
+    t: Vec<f64>,
+    fields: [Series; 6],
+}
+
+impl ChannelLog {
+    /// An empty log (usable in `const`/`static` contexts).
+    pub const EMPTY: ChannelLog = ChannelLog {
+        t: Vec::new(),
+        fields: [Series::EMPTY; 6],
+    };
+
+    /// Number of records.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether there are no records.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// Simulated times [s].
+    pub fn t(&self) -> &[f64] {
+        &self.t
+    }
+
+    /// One field as a table of rows.
+    pub fn field(&self, field: Field) -> &Series {
+        // The array has one entry per `Field`, so `get` always succeeds; the fallback keeps the
+        // code free of indexing panics.
+        static EMPTY: Series = Series::EMPTY;
+        self.fields.get(field_index(field)).unwrap_or(&EMPTY)
+    }
+
+    /// Link positions q.
+    pub fn q(&self) -> &Series {
+        self.field(Field::Q)
+    }
+    /// Link velocities q̇.
+    pub fn dq(&self) -> &Series {
+        self.field(Field::Dq)
+    }
+    /// Motor positions θ.
+    pub fn theta(&self) -> &Series {
+        self.field(Field::Theta)
+    }
+    /// Motor velocities θ̇.
+    pub fn dtheta(&self) -> &Series {
+        self.field(Field::Dtheta)
+    }
+    /// Motor torques τ.
+    pub fn tau(&self) -> &Series {
+        self.field(Field::Tau)
+    }
+    /// Transmission stiffness σ.
+    pub fn stiffness(&self) -> &Series {
+        self.field(Field::Stiffness)
+    }
+
+    /// Appends a record (its channel is not checked). Field widths must stay constant.
+    pub fn push(&mut self, record: &Record<'_>) -> Result<()> {
+        for (f, series) in Field::ALL.into_iter().zip(self.fields.iter_mut()) {
+            series.push(f.name(), record.field(f))?;
+        }
+        self.t.push(record.t);
+        Ok(())
+    }
+
+    /// Reserves room for `rows` more records of the given sizes.
+    pub fn reserve(&mut self, rows: usize, dims: SampleDims) {
+        self.t.reserve(rows);
+        for (f, series) in Field::ALL.into_iter().zip(self.fields.iter_mut()) {
+            series.reserve(rows, dims.of(f));
+        }
+    }
+}
+
+fn field_index(field: Field) -> usize {
+    match field {
+        Field::Q => 0,
+        Field::Dq => 1,
+        Field::Theta => 2,
+        Field::Dtheta => 3,
+        Field::Tau => 4,
+        Field::Stiffness => 5,
+    }
+}
+
+/// Collects every record into memory, one [`ChannelLog`] per channel (used by tests and by the
+/// Python `simulate`, which returns the logs as numpy arrays).
+///
+/// Recording appends to `Vec`s and therefore allocates now and then (amortized growth). That is
+/// acceptable: sinks are called by the runners between integration steps, not on the control
+/// hot path. [`MemorySink::reserve`] preallocates when the number of records is known.
+/// Values are stored as given (a NaN from a plant's `observe` is kept, unlike
+/// [`crate::mcap_sink::McapSink`], which rejects non-finite values).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MemorySink {
+    meta: Option<Meta>,
+    logs: [ChannelLog; 3],
+    finished: bool,
+}
+
+impl MemorySink {
+    /// An empty sink.
+    pub fn new() -> Self {
+        MemorySink::default()
+    }
+
+    /// Reserves room for `rows` more records of the given sizes on `channel`.
+    pub fn reserve(&mut self, channel: Channel, rows: usize, dims: SampleDims) {
+        if let Some(log) = self.logs.get_mut(channel.index()) {
+            log.reserve(rows, dims);
+        }
+    }
+
+    /// The metadata given to `begin`, if it was called.
+    pub fn meta(&self) -> Option<&Meta> {
+        self.meta.as_ref()
+    }
+
+    /// The records of one channel.
+    pub fn channel(&self, channel: Channel) -> &ChannelLog {
+        static EMPTY: ChannelLog = ChannelLog::EMPTY;
+        self.logs.get(channel.index()).unwrap_or(&EMPTY)
+    }
+
+    /// Whether `finish` was called.
+    pub fn is_finished(&self) -> bool {
+        self.finished
+    }
+
+    /// The per-channel logs, in the order of [`Channel::ALL`].
+    pub fn into_logs(self) -> (Option<Meta>, [ChannelLog; 3]) {
+        (self.meta, self.logs)
+    }
+}
+
+impl Sink for MemorySink {
+    fn begin(&mut self, meta: &Meta) -> Result<()> {
+        self.meta = Some(meta.clone());
+        Ok(())
+    }
+
+    fn record(&mut self, record: &Record<'_>) -> Result<()> {
+        match self.logs.get_mut(record.channel.index()) {
+            Some(log) => log.push(record),
+            None => Ok(()),
+        }
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        self.finished = true;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn series_rows_and_widths() {
+        let mut s = Series::default();
+        assert!(s.push("q", &[1.0, 2.0]).is_ok());
+        assert!(s.push("q", &[3.0, 4.0]).is_ok());
+        assert_eq!(s.row(1), Some(&[3.0, 4.0][..]));
+        assert_eq!(s.row(2), None);
+        assert_eq!(s.column(0), Some(vec![1.0, 3.0]));
+        assert!(matches!(
+            s.push("q", &[1.0]),
+            Err(SimError::DimensionMismatch {
+                what: "q",
+                expected: 2,
+                got: 1
+            })
+        ));
+        let mut e = Series::default();
+        assert!(e.push("tau", &[]).is_ok());
+        assert_eq!(e.len(), 1);
+        assert_eq!(e.row(0), Some(&[][..]));
+    }
+}

@@ -1,0 +1,154 @@
+//! DESIGN §2.2: after construction, `step` allocates nothing — in both control modes — and
+//! neither does a run that logs to a [`NullSink`]. A counting global allocator proves it.
+#![allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use flex_sim::{
+    ControlMode, Controller, NullSink, Plant, Result, SampleDims, SampleMut, Sim, TwinSim,
+};
+
+struct Counting;
+
+thread_local! {
+    // Counts only this thread's allocations, so other test threads cannot interfere.
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn bump() {
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: forwards every call to the system allocator unchanged; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        bump();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        bump();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        bump();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations<F: FnOnce()>(f: F) -> u64 {
+    let before = ALLOCS.with(Cell::get);
+    f();
+    ALLOCS.with(Cell::get) - before
+}
+
+/// A two-joint elastic chain in the form of model (1–2) of 000_daacad520e10b47d.txt with
+/// diagonal inertias: M q̈ + D_q q̇ + g sin q + K(q − θ) = 0, B θ̈ + D_θ θ̇ + K(θ − q) = τ.
+/// State [q, θ, q̇, θ̇].
+struct TwoJointElastic {
+    g: f64,
+}
+
+impl Plant for TwoJointElastic {
+    fn state_dim(&self) -> usize {
+        8
+    }
+    fn input_dim(&self) -> usize {
+        2
+    }
+    fn derivative(&mut self, _t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<()> {
+        let (m, b, k, dq, dth) = (8.333, 50.0, 100.0, 0.1, 1.0);
+        for i in 0..2 {
+            let (q, th, v, w) = (x[i], x[2 + i], x[4 + i], x[6 + i]);
+            dx[i] = v;
+            dx[2 + i] = w;
+            dx[4 + i] = (-dq * v - self.g * q.sin() - k * (q - th)) / m;
+            dx[6 + i] = (u[i] - dth * w - k * (th - q)) / b;
+        }
+        Ok(())
+    }
+    fn sample_dims(&self) -> SampleDims {
+        SampleDims::elastic(2)
+    }
+    fn observe(&mut self, _t: f64, x: &[f64], u: &[f64], out: SampleMut<'_>) -> Result<()> {
+        out.q.copy_from_slice(&x[0..2]);
+        out.theta.copy_from_slice(&x[2..4]);
+        out.dq.copy_from_slice(&x[4..6]);
+        out.dtheta.copy_from_slice(&x[6..8]);
+        out.tau.copy_from_slice(u);
+        out.stiffness.fill(100.0);
+        Ok(())
+    }
+}
+
+/// Motor PD with constant gravity compensation towards q_d = 0.5.
+struct Pd;
+
+impl Controller for Pd {
+    fn input_dim(&self) -> usize {
+        2
+    }
+    fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
+        for i in 0..2 {
+            u[i] = 100.0 * (0.5 + 0.01 * t.sin() - x[2 + i]) - 80.0 * x[6 + i];
+        }
+        Ok(())
+    }
+}
+
+fn sim(mode: ControlMode, g: f64) -> Sim<TwoJointElastic, Pd> {
+    Sim::new(TwoJointElastic { g }, Pd, &[0.0; 8], 1e-3, mode).unwrap()
+}
+
+#[test]
+fn step_and_run_do_not_allocate() {
+    for mode in [
+        ControlMode::Continuous,
+        ControlMode::Sampled { period: 5e-3 },
+    ] {
+        let mut s = sim(mode, 245.25);
+        s.step().unwrap(); // warm-up
+        let n = allocations(|| {
+            for _ in 0..1000 {
+                s.step().unwrap();
+            }
+        });
+        assert_eq!(n, 0, "step allocated {n} times in {mode:?}");
+        assert!(s.state().iter().all(|v| v.is_finite()));
+
+        let mut sink = NullSink::new();
+        let n = allocations(|| {
+            s.run(0.5, 7, &mut sink).unwrap();
+        });
+        assert_eq!(n, 0, "run with NullSink allocated {n} times in {mode:?}");
+        assert!(sink.records() > 0);
+
+        let mut tw = TwinSim::new(sim(mode, 245.25), sim(mode, 0.0)).unwrap();
+        tw.step().unwrap();
+        let n = allocations(|| {
+            for _ in 0..500 {
+                tw.step().unwrap();
+            }
+            tw.run(0.2, 3, &mut sink).unwrap();
+        });
+        assert_eq!(n, 0, "twin step/run allocated {n} times in {mode:?}");
+    }
+    // Sanity check of the counter itself.
+    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 16]))) >= 1);
+}
