@@ -1,7 +1,12 @@
 //! Criterion benchmarks of flex-dyn (ids fixed by the issues; see README "Latency").
 //!
 //! Inputs: 64 random states cycled (as `../shared/tools/pinocchio-bench` does for Pinocchio).
-#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+#![allow(
+    missing_docs,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing
+)]
 
 use std::hint::black_box;
 
@@ -116,7 +121,13 @@ fn bench_high_order(c: &mut Criterion) {
     let mut data = Data::new(&model);
     let n = model.nv();
     let (mut qt, mut vt, mut at) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let mut taus = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+    let mut taus = [
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+    ];
     let (mut dtau, mut ddtau) = (vec![0.0; n], vec![0.0; n]);
     let h = 1e-3;
     let mut k = 0usize;
@@ -126,15 +137,18 @@ fn bench_high_order(c: &mut Criterion) {
             for (m, t) in [-2.0, -1.0, 0.0, 1.0, 2.0].iter().enumerate() {
                 let t = t * h;
                 for i in 0..n {
-                    let (q, v, a, j, s) = (st.q[k][i], st.v[k][i], st.a[k][i], st.j[k][i], st.s[k][i]);
-                    qt[i] = q + v * t + a * t * t / 2.0 + j * t.powi(3) / 6.0 + s * t.powi(4) / 24.0;
+                    let (q, v, a, j, s) =
+                        (st.q[k][i], st.v[k][i], st.a[k][i], st.j[k][i], st.s[k][i]);
+                    qt[i] =
+                        q + v * t + a * t * t / 2.0 + j * t.powi(3) / 6.0 + s * t.powi(4) / 24.0;
                     vt[i] = v + a * t + j * t * t / 2.0 + s * t.powi(3) / 6.0;
                     at[i] = a + j * t + s * t * t / 2.0;
                 }
                 taus[m].copy_from_slice(rnea(&model, &mut data, &qt, &vt, &at).unwrap().as_slice());
             }
             for i in 0..n {
-                let [m2, m1, z, p1, p2] = [taus[0][i], taus[1][i], taus[2][i], taus[3][i], taus[4][i]];
+                let [m2, m1, z, p1, p2] =
+                    [taus[0][i], taus[1][i], taus[2][i], taus[3][i], taus[4][i]];
                 dtau[i] = (m2 - 8.0 * m1 + 8.0 * p1 - p2) / (12.0 * h);
                 ddtau[i] = (-m2 + 16.0 * m1 - 30.0 * z + 16.0 * p1 - p2) / (12.0 * h * h);
             }
@@ -151,7 +165,9 @@ fn bench_high_order(c: &mut Criterion) {
         group.bench_function(name, |b| {
             b.iter(|| {
                 k = (k + 1) & 63;
-                black_box(gravity_derivatives(&model, &mut data, &st.q[k], &st.v[k], &st.a[k]).unwrap());
+                black_box(
+                    gravity_derivatives(&model, &mut data, &st.q[k], &st.v[k], &st.a[k]).unwrap(),
+                );
             })
         });
     }

@@ -18,7 +18,6 @@ use nalgebra::{DMatrix, DVector};
 use crate::drives::ElasticDrives;
 use crate::elastic::{ElasticState, PdGains, check_input, check_output};
 use crate::error::{CtrlError, Result};
-use crate::linalg::lu_solve_in_place;
 
 /// Common part of the baselines: gains, set-point, θ_d and g(q_d).
 #[derive(Debug, Clone)]
@@ -234,7 +233,7 @@ pub struct QuasiStaticOptions {
 impl Default for QuasiStaticOptions {
     fn default() -> Self {
         Self {
-            max_iterations: 30,
+            max_iterations: 50,
             tolerance: 1e-12,
         }
     }
@@ -243,7 +242,10 @@ impl Default for QuasiStaticOptions {
 /// PD with quasi-static gravity compensation: τ = K_P(θ_d − θ) − K_D θ̇ + g(q̄(θ)), where
 /// q̄(θ) solves g(q̄) + K(q̄ − θ) = 0 (001 slides, "quasi-static estimate q̄(θ)";
 /// 000_daacad520e10b47d.txt ref. [9]) by Newton with Jacobian ∂g/∂q + K, warm-started from the
-/// previous solution (the first call starts from θ), with backtracking on the residual.
+/// previous solution (the first call starts from θ), with backtracking on the residual, and
+/// shifted-Hessian descent steps on the potential where ∂g/∂q + K is not positive definite
+/// (when K does not dominate ∂g/∂q, q̄(θ) is multivalued; the iteration then settles on a
+/// stable branch, a local minimum of U_g(q̄) + ½(q̄ − θ)ᵀK(q̄ − θ)).
 /// Non-convergence within the iteration bound → [`CtrlError::NoConvergence`].
 #[derive(Debug, Clone)]
 pub struct PdQuasiStatic {
@@ -254,6 +256,8 @@ pub struct PdQuasiStatic {
     residual: DVector<f64>,
     step: DVector<f64>,
     jac: DMatrix<f64>,
+    shifted: DMatrix<f64>,
+    chol: DMatrix<f64>,
     comp: DVector<f64>,
     warm: bool,
     iterations: usize,
@@ -295,6 +299,8 @@ impl PdQuasiStatic {
             residual: DVector::zeros(n),
             step: DVector::zeros(n),
             jac: DMatrix::zeros(n, n),
+            shifted: DMatrix::zeros(n, n),
+            chol: DMatrix::zeros(n, n),
             comp: DVector::zeros(n),
             warm: false,
             iterations: 0,
@@ -337,13 +343,80 @@ impl PdQuasiStatic {
         Ok(norm)
     }
 
-    /// Solve g(q̄) + K(q̄ − θ) = 0 for q̄ (warm-started); returns the iteration count.
+    /// Solve g(q̄) + K(q̄ − θ) = 0 for q̄; returns the iteration count. Newton starts from the
+    /// previous solution (warm start); if that fails — e.g. when K does not dominate ∂g/∂q
+    /// and the tracked branch of solutions ends at a fold — it restarts from θ.
     pub fn solve_quasi_static(&mut self, theta: &[f64]) -> Result<usize> {
         let n = self.q_bar.len();
         check_input("theta", theta, n)?;
-        if !self.warm {
-            self.q_bar.copy_from_slice(theta);
+        let mut total = 0;
+        if self.warm {
+            match self.newton(theta) {
+                Ok(it) => return Ok(it),
+                Err(CtrlError::NoConvergence { .. } | CtrlError::Singular { .. }) => {
+                    total = self.iterations;
+                }
+                Err(e) => return Err(e),
+            }
         }
+        self.q_bar.copy_from_slice(theta);
+        let r = self.newton(theta);
+        self.iterations += total;
+        match r {
+            Ok(_) => Ok(self.iterations),
+            Err(e) => {
+                self.warm = false;
+                Err(e)
+            }
+        }
+    }
+
+    /// Shifted-Hessian descent step from `q_bar` into `trial` (see `newton`).
+    fn descent_step(&mut self) -> Result<()> {
+        let scale = self.shifted.amax().max(1.0);
+        let mut mu = 1e-8 * scale;
+        loop {
+            self.jac.copy_from(&self.shifted);
+            for i in 0..self.q_bar.len() {
+                if let Some(d) = self.jac.get_mut((i, i)) {
+                    *d += mu;
+                }
+            }
+            if flex_dyn::cholesky_in_place(
+                &self.jac,
+                &mut self.chol,
+                "shifted quasi-static Hessian",
+            )
+            .is_ok()
+            {
+                break;
+            }
+            mu *= 10.0;
+            if mu > 1e12 * scale {
+                return Err(CtrlError::Singular {
+                    what: "shifted quasi-static Hessian",
+                });
+            }
+        }
+        for (s, r) in self.step.iter_mut().zip(self.residual.iter()) {
+            *s = -r;
+        }
+        flex_dyn::cholesky_solve_in_place(&self.chol, self.step.as_mut_slice())?;
+        let len = self.step.amax();
+        let cap = if len > 0.5 { 0.5 / len } else { 1.0 };
+        for ((t, q), s) in self
+            .trial
+            .iter_mut()
+            .zip(self.q_bar.iter())
+            .zip(self.step.iter())
+        {
+            *t = q + cap * s;
+        }
+        Ok(())
+    }
+
+    /// Newton from the current `q_bar`.
+    fn newton(&mut self, theta: &[f64]) -> Result<usize> {
         let scale = theta
             .iter()
             .zip(self.core.drives.stiffness().iter())
@@ -353,7 +426,6 @@ impl PdQuasiStatic {
         let mut it = 0;
         while norm > tol {
             if it >= self.options.max_iterations {
-                self.warm = false;
                 self.iterations = it;
                 self.last_residual = norm;
                 return Err(CtrlError::NoConvergence {
@@ -373,14 +445,18 @@ impl PdQuasiStatic {
             for (s, r) in self.step.iter_mut().zip(self.residual.iter()) {
                 *s = -r;
             }
-            lu_solve_in_place(
-                &mut self.jac,
-                self.step.as_mut_slice(),
-                "quasi-static Jacobian ∂g/∂q + K",
-            )?;
+            self.shifted.copy_from(&self.jac);
+            // Newton only where ∂g/∂q + K is positive definite (near a stable quasi-static
+            // equilibrium, a local minimum of the potential); elsewhere a descent step.
+            let newton_ok =
+                flex_dyn::cholesky_in_place(&self.jac, &mut self.chol, "quasi-static Jacobian")
+                    .is_ok()
+                    && flex_dyn::cholesky_solve_in_place(&self.chol, self.step.as_mut_slice())
+                        .is_ok();
             // Backtracking: halve the step until the residual decreases.
             let mut lambda = 1.0;
-            loop {
+            let mut improved = false;
+            while newton_ok && lambda >= 1e-4 {
                 for ((t, q), s) in self
                     .trial
                     .iter_mut()
@@ -390,11 +466,21 @@ impl PdQuasiStatic {
                     *t = q + lambda * s;
                 }
                 let trial_norm = self.residual_at(true, theta)?;
-                if trial_norm < norm || lambda < 1e-4 {
+                if trial_norm < norm {
                     norm = trial_norm;
+                    improved = true;
                     break;
                 }
                 lambda *= 0.5;
+            }
+            if !improved {
+                // Newton is not applicable or stalls (near a fold of q̄(θ), where ∂g/∂q + K is
+                // singular or indefinite): take a descent step of the potential U = U_g(q̄) + ½(q̄ − θ)ᵀK(q̄ − θ),
+                // whose gradient is the residual, with a shifted positive-definite Hessian
+                // (∂g/∂q + K + μI), length capped at 0.5 rad. This leaves the vanishing branch
+                // towards a stable quasi-static equilibrium, where Newton converges again.
+                self.descent_step()?;
+                norm = self.residual_at(true, theta)?;
             }
             self.q_bar.copy_from(&self.trial);
         }

@@ -54,6 +54,12 @@ pub enum SimError {
         /// The operating system's message.
         reason: String,
     },
+    /// The run was stopped from outside (Ctrl-C) at simulated time `t`.
+    #[error("interrupted at t = {t} s")]
+    Interrupted {
+        /// Simulated time [s] when the run stopped.
+        t: f64,
+    },
     /// An error from a controller (flex-ctrl).
     #[error(transparent)]
     Ctrl(#[from] CtrlError),

@@ -13,17 +13,24 @@
 
 pub mod error;
 pub mod mcap_sink;
+pub mod plants;
 pub mod rk4;
+pub mod scenarios;
 pub mod sink;
 
 pub use error::{Result, SimError};
 pub use mcap_sink::{
     McapCompression, McapLog, McapOptions, McapSink, read_mcap, read_mcap_lenient,
 };
+pub use plants::{
+    AntagonisticMotors, AntagonisticPlant, ElasticPlant, MotorParams, NonlinearPlant,
+    SharedTransmission, without_gravity,
+};
 pub use rk4::{
     ControlMode, Controller, FnController, Plant, ReferenceSignal, Rk4, RunStats, Sim, TwinSim,
     ZeroController,
 };
+pub use scenarios::{RunOptions, SCENARIOS, ScenarioInfo, Summary};
 pub use sink::{
     Channel, ChannelLog, Field, MemorySink, Meta, NullSink, Record, Sample, SampleDims, SampleMut,
     Series, Sink, TeeSink,

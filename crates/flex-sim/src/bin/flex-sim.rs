@@ -1,0 +1,183 @@
+//! `flex-sim`: run the papers' experiments (DESIGN §5) and write MCAP files (DESIGN §6).
+//!
+//! ```text
+//! flex-sim list
+//! flex-sim run NAME [--out FILE.mcap] [--duration S] [--dt S] [--mode continuous|sampled]
+//!                   [--control-period S]
+//! ```
+//!
+//! Prints a one-line summary with the scenario's check figure. Exit status: 0 on success,
+//! 1 on any error (unknown name, bad flag, controller error mid-run — the MCAP file keeps
+//! what was logged), 2 when the run finished but its pass criterion did not hold, 130 on
+//! Ctrl-C (the file is finished properly).
+
+use std::io::{IsTerminal, Write};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use flex_sim::rk4::ControlMode;
+use flex_sim::scenarios::{self, RunOptions, SCENARIOS};
+use flex_sim::{McapOptions, McapSink, NullSink, Result, SimError, Sink};
+
+#[derive(Parser)]
+#[command(
+    name = "flex-sim",
+    version,
+    about = "Simulate the papers' elastic and variable-stiffness joint experiments"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the scenarios with one-line descriptions.
+    List,
+    /// Run one scenario and print its summary.
+    Run {
+        /// Scenario name (see `flex-sim list`).
+        name: String,
+        /// Write the run to this MCAP file (open it in Foxglove).
+        #[arg(long, value_name = "FILE.mcap")]
+        out: Option<std::path::PathBuf>,
+        /// Simulated duration [s] (default: the scenario's).
+        #[arg(long, value_name = "S")]
+        duration: Option<f64>,
+        /// Integration step [s] (default 1e-4).
+        #[arg(long, value_name = "S")]
+        dt: Option<f64>,
+        /// Controller evaluation: at every RK4 stage, or sampled with zero-order hold.
+        #[arg(long, value_enum)]
+        mode: Option<Mode>,
+        /// Control period [s] of the sampled mode (default: the scenario's, or 1e-3).
+        #[arg(long, value_name = "S")]
+        control_period: Option<f64>,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Mode {
+    Continuous,
+    Sampled,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::List => {
+            let width = SCENARIOS.iter().map(|s| s.name.len()).max().unwrap_or(0);
+            for s in SCENARIOS {
+                println!("{:width$}  {}", s.name, s.description);
+            }
+            ExitCode::SUCCESS
+        }
+        Command::Run {
+            name,
+            out,
+            duration,
+            dt,
+            mode,
+            control_period,
+        } => {
+            let interrupted = Arc::new(AtomicBool::new(false));
+            let flag = interrupted.clone();
+            // If the handler cannot be installed the run still works; Ctrl-C then just kills it.
+            let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+            match run(
+                &name,
+                out.as_deref(),
+                duration,
+                dt,
+                mode,
+                control_period,
+                &interrupted,
+            ) {
+                Ok(summary) => {
+                    println!("{summary}");
+                    if summary.passed() {
+                        ExitCode::SUCCESS
+                    } else {
+                        ExitCode::from(2)
+                    }
+                }
+                Err(SimError::Interrupted { t }) => {
+                    eprintln!("flex-sim: interrupted at t = {t:.3} s (the MCAP file was finished)");
+                    ExitCode::from(130)
+                }
+                Err(e) => {
+                    eprintln!("flex-sim: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+    }
+}
+
+fn run(
+    name: &str,
+    out: Option<&std::path::Path>,
+    duration: Option<f64>,
+    dt: Option<f64>,
+    mode: Option<Mode>,
+    control_period: Option<f64>,
+    interrupted: &AtomicBool,
+) -> Result<scenarios::Summary> {
+    let info = scenarios::find(name)?;
+    let mode = match (mode, control_period) {
+        (Some(Mode::Continuous), Some(_)) => {
+            return Err(SimError::invalid_option(
+                "--control-period",
+                "only applies to --mode sampled",
+            ));
+        }
+        (Some(Mode::Continuous), None) => Some(ControlMode::Continuous),
+        (Some(Mode::Sampled), p) => Some(ControlMode::Sampled {
+            period: p.or(info.control_period).unwrap_or(1e-3),
+        }),
+        (None, Some(period)) => Some(ControlMode::Sampled { period }),
+        (None, None) => None,
+    };
+    let options = RunOptions {
+        duration,
+        dt,
+        mode,
+        log_period: None,
+    };
+    let mut mcap;
+    let mut null = NullSink::new();
+    let sink: &mut dyn Sink = match out {
+        Some(path) => {
+            mcap = McapSink::create(path, McapOptions::default())?;
+            &mut mcap
+        }
+        None => &mut null,
+    };
+    let start = Instant::now();
+    let show = std::io::stderr().is_terminal();
+    let mut shown = false;
+    let mut progress = |t: f64, t_end: f64| -> Result<()> {
+        if interrupted.load(Ordering::SeqCst) {
+            return Err(SimError::Interrupted { t });
+        }
+        if show && start.elapsed().as_secs_f64() > 1.0 {
+            shown = true;
+            let pct = 100.0 * t / t_end.max(f64::MIN_POSITIVE);
+            eprint!("\r{name}: {pct:5.1}%  t = {t:.2} / {t_end:.2} s");
+            let _ = std::io::stderr().flush();
+        }
+        Ok(())
+    };
+    let result = scenarios::run(name, &options, sink, &mut progress);
+    if shown {
+        eprintln!();
+    }
+    // Finish the file whatever happened, so that it keeps what was logged.
+    let finished = sink.finish();
+    let summary = result?;
+    finished?;
+    Ok(summary)
+}

@@ -1,0 +1,806 @@
+//! The papers' experiments as named scenarios (DESIGN §5; `tests/` and the `flex-sim` command
+//! use the same names). Each scenario builds its plants and controllers, runs them (the
+//! gravity-loaded robot beside its gravity-free twin where the paper compares the two) and
+//! computes its check figure.
+//!
+//! Defaults: continuous control (controller evaluated at every RK4 stage) with dt = 1e-4 s,
+//! except `panda-elastic-fl` (sampled at 1 kHz); records logged every 1 ms of simulated time.
+
+use std::f64::consts::PI;
+
+use flex_ctrl::{
+    CancellingPd, ElasticDrives, ElasticState, FeedbackLinearization, Feedforward, FlGains,
+    GravityCancellation, MotorPd, PdConstantGravity, PdGains, PdOnlineGravity, PdQuasiStatic,
+    Reference,
+};
+use flex_dyn::{Data, Model, gravity, samples};
+
+use crate::error::{Result, SimError};
+use crate::plants::{ElasticPlant, without_gravity};
+use crate::rk4::{ControlMode, Controller, ReferenceSignal, Sim, TwinSim};
+use crate::sink::{Meta, SampleDims, SampleMut, Sink};
+
+/// A scenario's name, one-line description and defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScenarioInfo {
+    /// Name (DESIGN §5).
+    pub name: &'static str,
+    /// One-line description.
+    pub description: &'static str,
+    /// Default duration [s].
+    pub duration: f64,
+    /// Default integration step [s].
+    pub dt: f64,
+    /// Default control period for sampled mode, if the scenario is sampled by default [s].
+    pub control_period: Option<f64>,
+}
+
+const fn info(name: &'static str, description: &'static str, duration: f64) -> ScenarioInfo {
+    ScenarioInfo {
+        name,
+        description,
+        duration,
+        dt: 1e-4,
+        control_period: None,
+    }
+}
+
+/// Every scenario, in the order of DESIGN §5.
+pub const SCENARIOS: &[ScenarioInfo] = &[
+    info(
+        "elastic-cancel",
+        "single elastic link (Sect. 2.1): dynamic gravity cancellation (13), tau0 = sin(0.1 pi t); q == q0",
+        10.0,
+    ),
+    info(
+        "elastic-cancel-link-gravity",
+        "the same with the link-side compensation g(q) only (Fig. 1, dashed): a visible q - q0",
+        10.0,
+    ),
+    info(
+        "elastic-pd",
+        "PD regulator with cancellation (19-21), q_d = pi/2, kP = 100, kD = 80, K = 100 < m d g0",
+        40.0,
+    ),
+    info(
+        "elastic-pd-stiff",
+        "the same with K = 500: better transient (Fig. 4)",
+        40.0,
+    ),
+    info(
+        "elastic-pd-constant",
+        "baseline: motor PD + constant gravity compensation g(q_d), data of Sect. 3.1",
+        40.0,
+    ),
+    info(
+        "elastic-pd-online",
+        "baseline: motor PD + online compensation g(theta - K^-1 g(q_d)), data of Sect. 3.1",
+        40.0,
+    ),
+    info(
+        "elastic-pd-quasistatic",
+        "baseline: motor PD + quasi-static compensation g(qbar(theta)) (Newton), data of Sect. 3.1",
+        40.0,
+    ),
+    info(
+        "elastic-fl",
+        "planar two-link elastic arm: feedback linearization, poles (s + 10)^4; error -> 0 exponentially",
+        5.0,
+    ),
+    ScenarioInfo {
+        name: "panda-elastic-fl",
+        description: "Panda arm (7 joints, K = 5000, B = 0.5): feedback linearization sampled at 1 kHz",
+        duration: 5.0,
+        dt: 1e-4,
+        control_period: Some(1e-3),
+    },
+];
+
+/// The scenario called `name`.
+pub fn find(name: &str) -> Result<&'static ScenarioInfo> {
+    SCENARIOS
+        .iter()
+        .find(|s| s.name == name)
+        .ok_or_else(|| SimError::UnknownScenario {
+            name: name.to_string(),
+        })
+}
+
+/// How to run a scenario (None = the scenario's default).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RunOptions {
+    /// Simulated duration [s].
+    pub duration: Option<f64>,
+    /// Integration step [s].
+    pub dt: Option<f64>,
+    /// Control mode (continuous, or sampled with a period).
+    pub mode: Option<ControlMode>,
+    /// Log period [s] of simulated time (default 1e-3, at least one step).
+    pub log_period: Option<f64>,
+}
+
+/// What a run produced: the check figure and the other figures of merit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Name of the check figure (e.g. `max_link_error`).
+    pub check: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// The pass criterion in words, and whether it held (None: figures reported only).
+    pub criterion: Option<(&'static str, bool)>,
+    /// Other figures of merit (name, value).
+    pub figures: Vec<(&'static str, f64)>,
+    /// Integration steps.
+    pub steps: u64,
+    /// Final simulated time [s].
+    pub t_end: f64,
+}
+
+impl Summary {
+    /// Whether the pass criterion held (true when there is none).
+    pub fn passed(&self) -> bool {
+        self.criterion.is_none_or(|(_, ok)| ok)
+    }
+
+    /// A figure by name (the check figure included).
+    pub fn figure(&self, name: &str) -> Option<f64> {
+        if name == self.check {
+            return Some(self.value);
+        }
+        self.figures
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, v)| *v)
+    }
+}
+
+impl std::fmt::Display for Summary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}={:.3e}", self.scenario, self.check, self.value)?;
+        if let Some((what, ok)) = self.criterion {
+            write!(f, " ({what}: {})", if ok { "pass" } else { "FAIL" })?;
+        }
+        for (n, v) in &self.figures {
+            write!(f, " {n}={v:.4e}")?;
+        }
+        write!(f, " steps={} t={:.3}s", self.steps, self.t_end)
+    }
+}
+
+/// Progress callback: `(t, t_end)`; returning an error stops the run (e.g. on Ctrl-C).
+pub type Progress<'a> = &'a mut dyn FnMut(f64, f64) -> Result<()>;
+
+/// Run scenario `name`, streaming records to `sink` (its `begin` is called here with the run's
+/// metadata; the caller calls `finish`). `progress` is called every few hundred steps.
+pub fn run(
+    name: &str,
+    options: &RunOptions,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<Summary> {
+    let info = find(name)?;
+    let cfg = Config::new(info, options)?;
+    match info.name {
+        "elastic-cancel" => elastic_cancel(&cfg, false, sink, progress),
+        "elastic-cancel-link-gravity" => elastic_cancel(&cfg, true, sink, progress),
+        "elastic-pd" => elastic_pd(&cfg, 100.0, Regulator::Cancelling, sink, progress),
+        "elastic-pd-stiff" => elastic_pd(&cfg, 500.0, Regulator::Cancelling, sink, progress),
+        "elastic-pd-constant" => elastic_pd(&cfg, 100.0, Regulator::Constant, sink, progress),
+        "elastic-pd-online" => elastic_pd(&cfg, 100.0, Regulator::Online, sink, progress),
+        "elastic-pd-quasistatic" => elastic_pd(&cfg, 100.0, Regulator::QuasiStatic, sink, progress),
+        "elastic-fl" => elastic_fl(&cfg, sink, progress),
+        "panda-elastic-fl" => panda_elastic_fl(&cfg, sink, progress),
+        other => Err(SimError::UnknownScenario {
+            name: other.to_string(),
+        }),
+    }
+}
+
+/// Resolved run settings.
+#[derive(Debug, Clone, Copy)]
+struct Config {
+    name: &'static str,
+    duration: f64,
+    dt: f64,
+    mode: ControlMode,
+    log_every: usize,
+}
+
+impl Config {
+    fn new(info: &'static ScenarioInfo, o: &RunOptions) -> Result<Self> {
+        let duration = o.duration.unwrap_or(info.duration);
+        let dt = o.dt.unwrap_or(info.dt);
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(SimError::invalid_option(
+                "duration",
+                format!("{duration} must be > 0"),
+            ));
+        }
+        if !(dt.is_finite() && dt > 0.0 && dt <= duration) {
+            return Err(SimError::invalid_option(
+                "dt",
+                format!("{dt} must be > 0 and at most the duration"),
+            ));
+        }
+        let mode = o.mode.unwrap_or(match info.control_period {
+            Some(period) => ControlMode::Sampled { period },
+            None => ControlMode::Continuous,
+        });
+        let log_period = o.log_period.unwrap_or(1e-3);
+        if !(log_period.is_finite() && log_period > 0.0) {
+            return Err(SimError::invalid_option(
+                "log period",
+                format!("{log_period} must be > 0"),
+            ));
+        }
+        let log_every = ((log_period / dt).round() as usize).max(1);
+        Ok(Self {
+            name: info.name,
+            duration,
+            dt,
+            mode,
+            log_every,
+        })
+    }
+}
+
+/// A controller reading the elastic state (q, θ, q̇, θ̇) out of x.
+struct ElasticFeedback<F> {
+    n: usize,
+    law: F,
+}
+
+impl<F> ElasticFeedback<F>
+where
+    F: FnMut(f64, &ElasticState<'_>, &mut [f64]) -> Result<()>,
+{
+    fn new(n: usize, law: F) -> Self {
+        Self { n, law }
+    }
+}
+
+fn elastic_view(x: &[f64], n: usize) -> Result<ElasticState<'_>> {
+    let p = |k: usize| {
+        x.get(k * n..(k + 1) * n)
+            .ok_or(SimError::DimensionMismatch {
+                what: "state",
+                expected: 4 * n,
+                got: x.len(),
+            })
+    };
+    Ok(ElasticState {
+        q: p(0)?,
+        theta: p(1)?,
+        dq: p(2)?,
+        dtheta: p(3)?,
+    })
+}
+
+fn copy_out(u: &mut [f64], v: &[f64]) {
+    for (a, b) in u.iter_mut().zip(v) {
+        *a = *b;
+    }
+}
+
+impl<F> Controller for ElasticFeedback<F>
+where
+    F: FnMut(f64, &ElasticState<'_>, &mut [f64]) -> Result<()>,
+{
+    fn input_dim(&self) -> usize {
+        self.n
+    }
+
+    fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
+        let s = elastic_view(x, self.n)?;
+        (self.law)(t, &s, u)
+    }
+}
+
+/// A reference signal from a closure filling q_d and q̇_d.
+struct RefSignal<F> {
+    n: usize,
+    f: F,
+}
+
+impl<F> ReferenceSignal for RefSignal<F>
+where
+    F: FnMut(f64, &mut [f64], &mut [f64]) + Send,
+{
+    fn dims(&self) -> SampleDims {
+        SampleDims {
+            q: self.n,
+            theta: 0,
+            tau: 0,
+            stiffness: 0,
+        }
+    }
+
+    fn sample(&mut self, t: f64, out: SampleMut<'_>) -> Result<()> {
+        (self.f)(t, out.q, out.dq);
+        Ok(())
+    }
+}
+
+/// Run a twin simulation, tracking max |q − q₀| over every step and calling `each` on every
+/// step with the robot's state.
+fn run_twin<P1, C1, P2, C2>(
+    cfg: &Config,
+    ts: &mut TwinSim<P1, C1, P2, C2>,
+    n: usize,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+    mut each: impl FnMut(f64, &[f64]),
+) -> Result<(f64, u64, f64)>
+where
+    P1: crate::rk4::Plant,
+    C1: Controller,
+    P2: crate::rk4::Plant,
+    C2: Controller,
+{
+    let mut max_err = 0.0f64;
+    let mut k = 0u64;
+    let t_end = cfg.duration;
+    let stats = ts.run_with_hook(cfg.duration, cfg.log_every, sink, |s| {
+        let (x, x0) = (s.robot.state(), s.twin.state());
+        for (a, b) in x.iter().zip(x0).take(n) {
+            max_err = max_err.max((a - b).abs());
+        }
+        each(s.t(), x);
+        k += 1;
+        if k.is_multiple_of(500) {
+            progress(s.t(), t_end)?;
+        }
+        Ok(())
+    })?;
+    progress(stats.t_end, t_end)?;
+    Ok((max_err, stats.steps, stats.t_end))
+}
+
+/// The single link of Sect. 2.1 with its drive (B = 50, D_q = 0.1, D_θ = 1 [N·mm units]) and
+/// stiffness `k`; returns (model, gravity-free model, drives).
+fn single_link(k: f64) -> Result<(Model, Model, ElasticDrives)> {
+    let model = samples::single_link()?;
+    let free = without_gravity(&model)?;
+    let drives = ElasticDrives::uniform(1, 50.0, k, 0.1, 1.0)?;
+    Ok((model, free, drives))
+}
+
+fn elastic_cancel(
+    cfg: &Config,
+    link_gravity_only: bool,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<Summary> {
+    let (model, free, drives) = single_link(100.0)?;
+    let tau0 = |t: f64| (0.1 * PI * t).sin();
+    let mut law = GravityCancellation::new(&model, &drives)?;
+    let mut data = Data::new(&model);
+    let gmodel = model.clone();
+    let robot_ctrl = ElasticFeedback::new(1, move |t, s: &ElasticState<'_>, u: &mut [f64]| {
+        if link_gravity_only {
+            let g = gravity(&gmodel, &mut data, s.q)?;
+            for (ui, gi) in u.iter_mut().zip(g.iter()) {
+                *ui = gi + tau0(t);
+            }
+        } else {
+            let tau = law.compute(s, &[tau0(t)])?;
+            copy_out(u, tau.as_slice());
+        }
+        Ok(())
+    });
+    let twin_ctrl = ElasticFeedback::new(1, move |t, _s: &ElasticState<'_>, u: &mut [f64]| {
+        u.fill(tau0(t));
+        Ok(())
+    });
+    let x0 = [0.0; 4];
+    let robot = Sim::new(
+        ElasticPlant::new(&model, &drives)?,
+        robot_ctrl,
+        &x0,
+        cfg.dt,
+        cfg.mode,
+    )?;
+    let twin = Sim::new(
+        ElasticPlant::new(&free, &drives)?,
+        twin_ctrl,
+        &x0,
+        cfg.dt,
+        cfg.mode,
+    )?;
+    let mut ts = TwinSim::new(robot, twin)?;
+    sink.begin(&meta(cfg, &model))?;
+    let (max_err, steps, t_end) = run_twin(cfg, &mut ts, 1, sink, progress, |_, _| {})?;
+    let criterion = if link_gravity_only {
+        ("max_link_error > 1e-3 rad (visible)", max_err > 1e-3)
+    } else {
+        ("max_link_error < 1e-6 rad", max_err < 1e-6)
+    };
+    Ok(Summary {
+        scenario: cfg.name.to_string(),
+        check: "max_link_error",
+        value: max_err,
+        criterion: Some(criterion),
+        figures: vec![(
+            "final_q",
+            ts.robot.state().first().copied().unwrap_or(f64::NAN),
+        )],
+        steps,
+        t_end,
+    })
+}
+
+fn meta(cfg: &Config, model: &Model) -> Meta {
+    let names = if model.joint_names().iter().all(|n| !n.is_empty()) {
+        model.joint_names().to_vec()
+    } else {
+        (1..=model.nv()).map(|i| format!("joint{i}")).collect()
+    };
+    Meta::new(cfg.name, names)
+        .with_extra("dt", format!("{}", cfg.dt))
+        .with_extra("mode", format!("{:?}", cfg.mode))
+        .with_extra("duration", format!("{}", cfg.duration))
+}
+
+/// Which regulator the robot runs in an `elastic-pd*` scenario.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Regulator {
+    Cancelling,
+    Constant,
+    Online,
+    QuasiStatic,
+}
+
+/// Settling time (last exit from the ±2 % band around q_d of the step size), overshoot
+/// [% of the step] and final error of a scalar step response sampled at (t, q).
+#[derive(Debug, Default)]
+struct StepFigures {
+    q_d: f64,
+    step: f64,
+    last_outside: f64,
+    peak: f64,
+    last: f64,
+}
+
+impl StepFigures {
+    fn new(q0: f64, q_d: f64) -> Self {
+        Self {
+            q_d,
+            step: (q_d - q0).abs().max(f64::MIN_POSITIVE),
+            peak: f64::NEG_INFINITY,
+            ..Self::default()
+        }
+    }
+    fn push(&mut self, t: f64, q: f64) {
+        let signed = (q - self.q_d) * (self.q_d - (self.q_d - self.step)).signum();
+        self.peak = self.peak.max(signed);
+        if (q - self.q_d).abs() > 0.02 * self.step {
+            self.last_outside = t;
+        }
+        self.last = q;
+    }
+    fn overshoot_percent(&self) -> f64 {
+        100.0 * self.peak.max(0.0) / self.step
+    }
+}
+
+fn elastic_pd(
+    cfg: &Config,
+    k: f64,
+    which: Regulator,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<Summary> {
+    let (model, free, drives) = single_link(k)?;
+    let q_d = [PI / 2.0];
+    let gains = PdGains::uniform(1, 100.0, 80.0)?;
+    let mut out = [0.0];
+    let mut regulator: Box<dyn FnMut(&ElasticState<'_>, &mut [f64]) -> Result<()> + Send> =
+        match which {
+            Regulator::Cancelling => {
+                let mut law = CancellingPd::new(&model, &drives, &gains, &q_d)?;
+                Box::new(move |s, u| {
+                    copy_out(u, law.compute(s)?.as_slice());
+                    Ok(())
+                })
+            }
+            Regulator::Constant => {
+                let mut law = PdConstantGravity::new(&model, &drives, &gains, &q_d)?;
+                Box::new(move |s, u| {
+                    copy_out(u, law.compute(s)?.as_slice());
+                    Ok(())
+                })
+            }
+            Regulator::Online => {
+                let mut law = PdOnlineGravity::new(&model, &drives, &gains, &q_d)?;
+                Box::new(move |s, u| {
+                    copy_out(u, law.compute(s)?.as_slice());
+                    Ok(())
+                })
+            }
+            Regulator::QuasiStatic => {
+                let mut law = PdQuasiStatic::new(&model, &drives, &gains, &q_d)?;
+                Box::new(move |s, u| {
+                    copy_out(u, law.compute(s)?.as_slice());
+                    Ok(())
+                })
+            }
+        };
+    let robot_ctrl = ElasticFeedback::new(1, move |_t, s: &ElasticState<'_>, u: &mut [f64]| {
+        regulator(s, u)
+    });
+    // The gravity-free twin under the plain motor PD τ₀ = k_P(q_d − θ₀) − k_D θ̇₀.
+    let mut twin_law = MotorPd::new(&free, &drives, &gains, &q_d)?;
+    let twin_ctrl = ElasticFeedback::new(1, move |_t, s: &ElasticState<'_>, u: &mut [f64]| {
+        copy_out(u, twin_law.compute(s)?.as_slice());
+        Ok(())
+    });
+    let x0 = [0.0; 4];
+    let robot = Sim::new(
+        ElasticPlant::new(&model, &drives)?,
+        robot_ctrl,
+        &x0,
+        cfg.dt,
+        cfg.mode,
+    )?
+    .with_reference(Box::new(RefSignal {
+        n: 1,
+        f: move |_t: f64, q: &mut [f64], dq: &mut [f64]| {
+            q.fill(PI / 2.0);
+            dq.fill(0.0);
+        },
+    }));
+    let twin = Sim::new(
+        ElasticPlant::new(&free, &drives)?,
+        twin_ctrl,
+        &x0,
+        cfg.dt,
+        cfg.mode,
+    )?;
+    let mut ts = TwinSim::new(robot, twin)?;
+    sink.begin(&meta(cfg, &model))?;
+    let mut fig = StepFigures::new(0.0, q_d[0]);
+    let mut twin_fig = StepFigures::new(0.0, q_d[0]);
+    let (max_err, steps, t_end) = run_twin(cfg, &mut ts, 1, sink, progress, |t, x| {
+        fig.push(t, x.first().copied().unwrap_or(f64::NAN));
+    })?;
+    out[0] = ts.twin.state().first().copied().unwrap_or(f64::NAN);
+    twin_fig.push(t_end, out[0]);
+    let final_error = (fig.last - q_d[0]).abs();
+    let figures = vec![
+        ("final_error", final_error),
+        ("settling_time", fig.last_outside),
+        ("overshoot_percent", fig.overshoot_percent()),
+        ("twin_final_error", (out[0] - q_d[0]).abs()),
+    ];
+    let (check, value, criterion) = match which {
+        Regulator::Cancelling => (
+            "max_link_error",
+            max_err,
+            Some((
+                "max_link_error < 1e-6 rad and final_error < 1e-3 rad",
+                max_err < 1e-6 && final_error < 1e-3,
+            )),
+        ),
+        _ => ("final_error", final_error, None),
+    };
+    let mut figures = figures;
+    if which != Regulator::Cancelling {
+        figures.retain(|(n, _)| *n != "final_error");
+        figures.push(("max_link_error_vs_gravity_free_pd", max_err));
+    }
+    Ok(Summary {
+        scenario: cfg.name.to_string(),
+        check,
+        value,
+        criterion,
+        figures,
+        steps,
+        t_end,
+    })
+}
+
+/// Reference q_d(t) with four derivatives: per joint a_i sin(w_i t + p_i) + c_i.
+#[derive(Debug, Clone)]
+struct SineReference {
+    amp: Vec<f64>,
+    w: Vec<f64>,
+    phase: Vec<f64>,
+    offset: Vec<f64>,
+    buf: [Vec<f64>; 5],
+}
+
+impl SineReference {
+    fn new(amp: Vec<f64>, w: Vec<f64>, phase: Vec<f64>, offset: Vec<f64>) -> Self {
+        let n = amp.len();
+        Self {
+            amp,
+            w,
+            phase,
+            offset,
+            buf: [
+                vec![0.0; n],
+                vec![0.0; n],
+                vec![0.0; n],
+                vec![0.0; n],
+                vec![0.0; n],
+            ],
+        }
+    }
+
+    fn fill(&mut self, t: f64) {
+        for (k, b) in self.buf.iter_mut().enumerate() {
+            for (i, v) in b.iter_mut().enumerate() {
+                let g = |x: &[f64]| x.get(i).copied().unwrap_or(0.0);
+                let w = g(&self.w);
+                let arg = w * t + g(&self.phase) + k as f64 * PI / 2.0;
+                *v = g(&self.amp) * w.powi(k as i32) * arg.sin()
+                    + if k == 0 { g(&self.offset) } else { 0.0 };
+            }
+        }
+    }
+
+    fn reference(&self) -> Reference<'_> {
+        let [q, dq, ddq, d3q, d4q] = &self.buf;
+        Reference {
+            q,
+            dq,
+            ddq,
+            d3q,
+            d4q,
+        }
+    }
+}
+
+/// Drive a tracking run: robot under `fl` along `reference`; returns the figures.
+fn tracking_run(
+    cfg: &Config,
+    model: &Model,
+    drives: &ElasticDrives,
+    lambda: f64,
+    reference: SineReference,
+    x0: Vec<f64>,
+    transient: f64,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<(f64, f64, f64, u64, f64)> {
+    let n = model.nv();
+    let mut fl = FeedbackLinearization::new(model, drives, &FlGains::from_pole(n, lambda)?)?;
+    let mut r_ctrl = reference.clone();
+    let robot_ctrl = ElasticFeedback::new(n, move |t, s: &ElasticState<'_>, u: &mut [f64]| {
+        r_ctrl.fill(t);
+        copy_out(u, fl.compute(s, &r_ctrl.reference())?.as_slice());
+        Ok(())
+    });
+    let mut r_log = reference.clone();
+    let mut sim = Sim::new(
+        ElasticPlant::new(model, drives)?,
+        robot_ctrl,
+        &x0,
+        cfg.dt,
+        cfg.mode,
+    )?
+    .with_reference(Box::new(RefSignal {
+        n,
+        f: move |t: f64, q: &mut [f64], dq: &mut [f64]| {
+            r_log.fill(t);
+            copy_out(q, &r_log.buf[0]);
+            copy_out(dq, &r_log.buf[1]);
+        },
+    }));
+    sink.begin(&meta(cfg, model))?;
+    let mut r_err = reference;
+    let (mut initial, mut after, mut last_second) = (0.0f64, 0.0f64, 0.0f64);
+    let mut k = 0u64;
+    let t_end = cfg.duration;
+    let stats = sim.run_with_hook(cfg.duration, cfg.log_every, sink, |s| {
+        let t = s.t();
+        r_err.fill(t);
+        let e = s
+            .state()
+            .iter()
+            .zip(&r_err.buf[0])
+            .fold(0.0f64, |m, (q, qd)| m.max((q - qd).abs()));
+        if k == 0 {
+            initial = e;
+        }
+        if t >= transient {
+            after = after.max(e);
+        }
+        if t >= t_end - 1.0 {
+            last_second = last_second.max(e);
+        }
+        k += 1;
+        if k.is_multiple_of(500) {
+            progress(t, t_end)?;
+        }
+        Ok(())
+    })?;
+    progress(stats.t_end, t_end)?;
+    Ok((initial, after, last_second, stats.steps, stats.t_end))
+}
+
+fn elastic_fl(cfg: &Config, sink: &mut dyn Sink, progress: Progress<'_>) -> Result<Summary> {
+    // The planar two-link elastic arm: samples::planar_two_link() (0.5 m, 1 kg links in a
+    // vertical plane) with B = 0.05 kg·m², K = 200 N·m/rad per joint, no damping.
+    let model = samples::planar_two_link();
+    let drives = ElasticDrives::uniform(2, 0.05, 200.0, 0.0, 0.0)?;
+    let reference = SineReference::new(
+        vec![0.5, 0.4],
+        vec![1.0, 1.5],
+        vec![0.0, 1.0],
+        vec![-0.5, 0.8],
+    );
+    // Start at rest, 0.1 rad away from q_d(0), with the springs statically loaded.
+    let mut r0 = reference.clone();
+    r0.fill(0.0);
+    let q0: Vec<f64> = r0.buf[0]
+        .iter()
+        .zip([0.1, -0.1])
+        .map(|(q, e)| q + e)
+        .collect();
+    let g = gravity(&model, &mut Data::new(&model), &q0)?.clone();
+    let th0: Vec<f64> = q0
+        .iter()
+        .zip(g.iter())
+        .map(|(q, g)| q + g / 200.0)
+        .collect();
+    let x0 = [q0, th0, vec![0.0; 2], vec![0.0; 2]].concat();
+    let (initial, _after, last, steps, t_end) = tracking_run(
+        cfg, &model, &drives, 10.0, reference, x0, 0.0, sink, progress,
+    )?;
+    Ok(Summary {
+        scenario: cfg.name.to_string(),
+        check: "max_error_last_second",
+        value: last,
+        criterion: Some((
+            "max_error_last_second < 1e-6 rad and < 1e-4 x initial_error",
+            last < 1e-6 && last < 1e-4 * initial,
+        )),
+        figures: vec![("initial_error", initial)],
+        steps,
+        t_end,
+    })
+}
+
+fn panda_elastic_fl(cfg: &Config, sink: &mut dyn Sink, progress: Progress<'_>) -> Result<Summary> {
+    // Panda arm (fingers locked), K = 5000 N·m/rad and B = 0.5 kg·m² per joint, no damping;
+    // q_d(t) = q_home + 0.3 sin(2π·0.25 t + i) per joint; start on the nominal trajectory
+    // (θ_d(0), θ̇_d(0) from the feedforward), so the error comes only from the 1 kHz sampling.
+    let model = samples::panda_arm()?;
+    let n = model.nv();
+    let drives = ElasticDrives::uniform(n, 0.5, 5000.0, 0.0, 0.0)?;
+    let home = [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8];
+    let reference = SineReference::new(
+        vec![0.3; n],
+        vec![2.0 * PI * 0.25; n],
+        (0..n).map(|i| i as f64).collect(),
+        home.to_vec(),
+    );
+    let mut r0 = reference.clone();
+    r0.fill(0.0);
+    let mut ff = Feedforward::new(&model, &drives)?;
+    let nominal = ff.compute(&r0.reference())?;
+    let x0 = [
+        r0.buf[0].clone(),
+        nominal.theta.as_slice().to_vec(),
+        r0.buf[1].clone(),
+        nominal.dtheta.as_slice().to_vec(),
+    ]
+    .concat();
+    let (initial, after, _last, steps, t_end) = tracking_run(
+        cfg, &model, &drives, 20.0, reference, x0, 0.5, sink, progress,
+    )?;
+    Ok(Summary {
+        scenario: cfg.name.to_string(),
+        check: "max_tracking_error",
+        value: after,
+        // Sampled at 1 kHz with zero-order hold the exact linearization is only approximate:
+        // the measured error is about 4.5e-3 rad (1e-11 in continuous mode, 6e-4 at 5 kHz).
+        criterion: Some(("max_tracking_error after 0.5 s < 1e-2 rad", after < 1e-2)),
+        figures: vec![("initial_error", initial)],
+        steps,
+        t_end,
+    })
+}

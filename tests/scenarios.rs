@@ -1,0 +1,134 @@
+//! The papers' experiments end to end (DESIGN §5): one test per scenario, continuous mode,
+//! dt = 1e-4 s, each asserting the scenario's pass criterion — plus MCAP read-back.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
+
+use flexjoint::sim::scenarios::{self, RunOptions, Summary};
+use flexjoint::sim::{Channel, McapOptions, McapSink, MemorySink, NullSink, Sink, read_mcap};
+
+fn run(name: &str) -> Summary {
+    let mut sink = NullSink::new();
+    let s = scenarios::run(name, &RunOptions::default(), &mut sink, &mut |_, _| Ok(())).unwrap();
+    println!("{s}");
+    s
+}
+
+fn assert_passes(name: &str) -> Summary {
+    let s = run(name);
+    assert!(s.passed(), "{s}");
+    s
+}
+
+#[test]
+fn elastic_cancel_link_motion_equals_gravity_free_twin() {
+    let s = assert_passes("elastic-cancel");
+    assert!(s.value < 1e-6, "{s}");
+}
+
+#[test]
+fn link_gravity_compensation_alone_shows_an_error_the_cancellation_does_not() {
+    let without = run("elastic-cancel-link-gravity");
+    let with = run("elastic-cancel");
+    assert!(without.value > 1e-3, "{without}");
+    assert!(without.value > 1e4 * with.value, "{without} vs {with}");
+}
+
+#[test]
+fn elastic_pd_regulates_with_k_below_mdg0() {
+    let s = assert_passes("elastic-pd");
+    assert!(
+        s.value < 1e-6 && s.figure("final_error").unwrap() < 1e-3,
+        "{s}"
+    );
+}
+
+#[test]
+fn elastic_pd_stiff_has_a_better_transient() {
+    let soft = run("elastic-pd");
+    let stiff = assert_passes("elastic-pd-stiff");
+    assert!(stiff.figure("settling_time").unwrap() < soft.figure("settling_time").unwrap());
+    assert!(stiff.figure("overshoot_percent").unwrap() < soft.figure("overshoot_percent").unwrap());
+}
+
+#[test]
+fn regulation_baselines_report_their_figures() {
+    for name in [
+        "elastic-pd-constant",
+        "elastic-pd-online",
+        "elastic-pd-quasistatic",
+    ] {
+        let s = run(name);
+        assert_eq!(s.check, "final_error");
+        assert!(s.value.is_finite());
+        assert!(s.figure("settling_time").is_some() && s.figure("overshoot_percent").is_some());
+    }
+}
+
+#[test]
+fn elastic_fl_tracking_error_vanishes() {
+    let s = assert_passes("elastic-fl");
+    assert!(s.value < 1e-6, "{s}");
+}
+
+#[test]
+fn panda_elastic_fl_tracks_within_its_bound() {
+    let s = assert_passes("panda-elastic-fl");
+    assert!(s.value < 1e-2, "{s}");
+}
+
+#[test]
+fn unknown_scenario_and_bad_options_are_errors() {
+    let mut sink = NullSink::new();
+    let e = scenarios::run("no-such", &RunOptions::default(), &mut sink, &mut |_, _| {
+        Ok(())
+    });
+    assert!(e.unwrap_err().to_string().contains("no-such"));
+    let bad = RunOptions {
+        dt: Some(-1.0),
+        ..RunOptions::default()
+    };
+    assert!(scenarios::run("elastic-cancel", &bad, &mut sink, &mut |_, _| Ok(())).is_err());
+}
+
+#[test]
+fn scenario_mcap_reads_back_with_the_design_channels() {
+    let dir = std::env::temp_dir().join(format!("flexjoint-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("elastic-pd.mcap");
+    let opts = RunOptions {
+        duration: Some(0.5),
+        ..RunOptions::default()
+    };
+    let mut mcap = McapSink::create(&path, McapOptions::default()).unwrap();
+    let mut mem = MemorySink::new();
+    {
+        let mut tee = flexjoint::sim::TeeSink::new(&mut mcap, &mut mem);
+        scenarios::run("elastic-pd", &opts, &mut tee, &mut |_, _| Ok(())).unwrap();
+    }
+    mcap.finish().unwrap();
+    let log = read_mcap(&path).unwrap();
+    let topics: Vec<&str> = log.topics.keys().map(String::as_str).collect();
+    assert_eq!(topics, ["/joint_states", "/reference", "/robot", "/twin"]);
+    assert_eq!(
+        log.topics["/joint_states"].schema_name,
+        "foxglove.JointStates"
+    );
+    for t in topics {
+        assert_eq!(log.topics[t].schema_encoding, "jsonschema");
+        assert_eq!(log.topics[t].message_encoding, "json");
+    }
+    // log_time is simulated time in ns.
+    assert_eq!(log.topics["/robot"].log_times[1], 1_000_000);
+    assert_eq!(log.joint_states.len(), log.channels[0].len());
+    let robot = &log.channels[0];
+    assert_eq!(robot.len(), mem.channel(Channel::Robot).len());
+    assert_eq!(robot.len(), 501, "t = 0, 1 ms, …, 0.5 s");
+    assert_eq!(robot.q().width(), 1);
+    assert_eq!(robot.stiffness().row(0).unwrap(), &[100.0]);
+    assert_eq!(robot.t()[500], 0.5);
+    std::fs::remove_dir_all(&dir).ok();
+}
