@@ -22,3 +22,8 @@ pub use flex_dyn;
 pub use flex_dyn as dynamics;
 pub use flex_sim;
 pub use flex_sim as sim;
+
+// The README's examples compile and run as doc tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
