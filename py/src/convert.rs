@@ -1,0 +1,124 @@
+//! Argument and result conversion between Python objects and Rust buffers.
+//!
+//! Inputs: any object NumPy can turn into a float64 array (ndarray of any real dtype, list,
+//! tuple, …) is accepted; non-contiguous arrays are copied. Shapes are checked with messages
+//! like `q: expected shape (6,), got (5,)`, and non-finite values are rejected with
+//! `q contains a non-finite value (NaN or inf)` (both `ValueError`).
+//!
+//! Outputs: new, owned float64 NumPy arrays, `(n,)` or row-major `(rows, cols)`.
+
+use nalgebra::DMatrix;
+use numpy::ndarray::Array2;
+use numpy::{
+    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyArrayMethods,
+    PyUntypedArrayMethods,
+};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyList, PyTuple};
+
+/// Python-style shape text: `()`, `(5,)`, `(6, 1)`.
+pub(crate) fn shape_text(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => {
+            let parts: Vec<String> = shape.iter().map(ToString::to_string).collect();
+            format!("({})", parts.join(", "))
+        }
+    }
+}
+
+/// `ValueError("{what}: expected shape (n,), got {shape}")` unless `shape == [n]`.
+fn check_shape(what: &str, shape: &[usize], n: usize) -> PyResult<()> {
+    if shape == [n] {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{what}: expected shape ({n},), got {}",
+            shape_text(shape)
+        )))
+    }
+}
+
+/// `ValueError("{what} contains a non-finite value (NaN or inf)")` if any entry is NaN/±inf.
+fn check_finite(what: &str, x: &[f64]) -> PyResult<()> {
+    if x.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{what} contains a non-finite value (NaN or inf)"
+        )))
+    }
+}
+
+/// Convert `obj` to a vector of `n` finite floats (a copy), naming the argument `what` in errors.
+pub(crate) fn vector(obj: &Bound<'_, PyAny>, what: &str, n: usize) -> PyResult<Vec<f64>> {
+    let v = any_vector(obj, what, n)?;
+    check_finite(what, &v)?;
+    Ok(v)
+}
+
+fn any_vector(obj: &Bound<'_, PyAny>, what: &str, n: usize) -> PyResult<Vec<f64>> {
+    // Fast path: a float64 1-D ndarray (contiguous → memcpy, strided → element-wise copy).
+    if let Ok(array) = obj.cast::<PyArray1<f64>>() {
+        check_shape(what, array.shape(), n)?;
+        return Ok(match array.to_vec() {
+            Ok(v) => v,
+            Err(_) => array.to_owned_array().iter().copied().collect(),
+        });
+    }
+    // A flat list/tuple of numbers (ints, floats, NumPy scalars).
+    if (obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>())
+        && let Ok(v) = obj.extract::<Vec<f64>>()
+    {
+        check_shape(what, &[v.len()], n)?;
+        return Ok(v);
+    }
+    // Anything else NumPy can convert (int/float32 arrays, nested lists, scalars, …).
+    let array: PyArrayLikeDyn<'_, f64, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
+        let py = obj.py();
+        let message = format!("{what}: cannot convert to a float64 array of shape ({n},): {e}");
+        if e.is_instance_of::<PyTypeError>(py) {
+            PyTypeError::new_err(message)
+        } else {
+            PyValueError::new_err(message)
+        }
+    })?;
+    check_shape(what, array.shape(), n)?;
+    Ok(array.as_array().iter().copied().collect())
+}
+
+/// The vector of the fixed size `N` (e.g. a gravity vector of 3).
+pub(crate) fn fixed<const N: usize>(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; N]> {
+    let v = vector(obj, what, N)?;
+    let mut out = [0.0; N];
+    out.copy_from_slice(&v);
+    Ok(out)
+}
+
+/// Entries of `m` in row-major order (nalgebra stores column-major).
+pub(crate) fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
+    let (rows, cols) = m.shape();
+    let mut out = Vec::with_capacity(rows * cols);
+    for i in 0..rows {
+        out.extend(m.row(i).iter());
+    }
+    out
+}
+
+/// A new `(n,)` float64 array holding a copy of `x`.
+pub(crate) fn array1<'py>(py: Python<'py>, x: &[f64]) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, x)
+}
+
+/// A new `(rows, cols)` float64 array from row-major `data`.
+pub(crate) fn array2<'py>(
+    py: Python<'py>,
+    rows: usize,
+    cols: usize,
+    data: Vec<f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let array = Array2::from_shape_vec((rows, cols), data)
+        .map_err(|e| PyRuntimeError::new_err(format!("internal shape error: {e}")))?;
+    Ok(array.into_pyarray(py))
+}

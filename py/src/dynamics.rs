@@ -1,0 +1,558 @@
+//! `flexjoint.Model`: the rigid-body model of flex-dyn with its algorithms (DESIGN §3, §6).
+//!
+//! A `Model` wraps an immutable `flex_dyn::Model` (shared through an `Arc`, so that the
+//! controller and simulator bindings can hold it too) and a `Mutex<Data>` workspace. Calls
+//! from several threads are safe: a call that finds the workspace busy uses a fresh one.
+//! The GIL is released (`Python::detach`) around calls whose work exceeds [`DETACH_WORK`].
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, TryLockError};
+
+use flex_dyn::{Data, DynError, HighOrderOptions, Model, samples};
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+
+use crate::convert::{array1, array2, fixed, row_major, vector};
+use crate::errors::{OrRaise, read_file};
+
+/// Release the GIL when a call's estimated work (in body passes: nv per O(n) recursion, nv²
+/// for the O(n²)/O(n³) algorithms, see [`PyModel::run`]) reaches this. Measured on the
+/// development machine: releasing and re-taking the GIL costs about 55 ns per call, one body
+/// pass about 50 ns (UR5 RNEA ≈ 300 ns), so at 48 passes (≈ 2.4 µs) the release costs ≈ 2 %.
+/// Below it, releasing would slow the call more than it frees other threads.
+pub(crate) const DETACH_WORK: usize = 48;
+
+/// Largest `n` accepted by `Model.chain(n)` (the workspace holds several n × n matrices).
+const MAX_CHAIN: usize = 4096;
+
+type Pair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+type Triple<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
+/// A rigid-body robot model (immutable) with its own workspace.
+///
+/// Build one with `Model.from_urdf(path)`, `Model.from_urdf_string(text)` or a sample
+/// (`Model.ur5()`, `Model.panda()`, `Model.single_link()`, …). All array arguments accept any
+/// float64-convertible array-like of shape `(nv,)`; all results are new float64 arrays.
+#[pyclass(frozen, module = "flexjoint", name = "Model")]
+pub struct PyModel {
+    model: Arc<Model>,
+    data: Mutex<Data>,
+}
+
+impl PyModel {
+    /// Wrap a Rust model.
+    pub(crate) fn new(model: Model) -> Self {
+        let data = Data::new(&model);
+        Self {
+            model: Arc::new(model),
+            data: Mutex::new(data),
+        }
+    }
+
+    /// The wrapped Rust model (for the controller and simulator bindings).
+    #[allow(dead_code, reason = "used by the controller and simulator bindings")]
+    pub(crate) fn model(&self) -> &Arc<Model> {
+        &self.model
+    }
+
+    /// Run `f` on the model and a workspace, releasing the GIL if `work` (the estimated cost
+    /// in body passes, see [`DETACH_WORK`]) is large. The workspace mutex is only
+    /// `try_lock`ed, never waited for (a busy workspace means another thread is using it:
+    /// this call then uses a fresh `Data`), so it cannot deadlock with the GIL or a
+    /// re-entrant call. `f` returns owned copies of its results.
+    fn run<T, F>(&self, py: Python<'_>, work: usize, f: F) -> PyResult<T>
+    where
+        T: Send,
+        F: FnOnce(&Model, &mut Data) -> Result<T, DynError> + Send,
+    {
+        let job = || {
+            let model = &*self.model;
+            match self.data.try_lock() {
+                Ok(mut data) => f(model, &mut data),
+                Err(TryLockError::Poisoned(poisoned)) => {
+                    // A workspace is scratch memory only: any content is valid input.
+                    let mut data = poisoned.into_inner();
+                    self.data.clear_poison();
+                    f(model, &mut data)
+                }
+                Err(TryLockError::WouldBlock) => f(model, &mut Data::new(model)),
+            }
+        };
+        let result = if work >= DETACH_WORK {
+            py.detach(job)
+        } else {
+            job()
+        };
+        result.or_raise(py)
+    }
+
+    fn nv(&self) -> usize {
+        self.model.nv()
+    }
+
+    fn from_text(py: Python<'_>, text: &str, locked_joints: Option<Vec<String>>) -> PyResult<Self> {
+        let locked = locked_joints.unwrap_or_default();
+        py.detach(|| {
+            let names: Vec<&str> = locked.iter().map(String::as_str).collect();
+            Model::from_urdf_str_locking(text, &names)
+        })
+        .map(Self::new)
+        .or_raise(py)
+    }
+
+    fn vectors<const K: usize>(
+        &self,
+        args: [(&Bound<'_, PyAny>, &'static str); K],
+    ) -> PyResult<[Vec<f64>; K]> {
+        let n = self.nv();
+        let mut out: [Vec<f64>; K] = std::array::from_fn(|_| Vec::new());
+        for (slot, (obj, what)) in out.iter_mut().zip(args) {
+            *slot = vector(obj, what, n)?;
+        }
+        Ok(out)
+    }
+
+    fn invalid(what: &str, reason: &str) -> DynError {
+        DynError::InvalidModel {
+            what: what.to_string(),
+            reason: reason.to_string(),
+        }
+    }
+}
+
+#[pymethods]
+impl PyModel {
+    // ----- construction ------------------------------------------------------------------
+
+    /// Load a URDF file (SI units, gravity (0, 0, -9.81)). Joints named in `locked_joints`
+    /// are treated as fixed at position 0 (e.g. to drop a gripper).
+    #[staticmethod]
+    #[pyo3(signature = (path, locked_joints = None))]
+    fn from_urdf(
+        py: Python<'_>,
+        path: PathBuf,
+        locked_joints: Option<Vec<String>>,
+    ) -> PyResult<Self> {
+        let text = py.detach(|| read_file(&path))?;
+        Self::from_text(py, &text, locked_joints)
+    }
+
+    /// Build a model from URDF text (see `from_urdf`).
+    #[staticmethod]
+    #[pyo3(signature = (text, locked_joints = None))]
+    fn from_urdf_string(
+        py: Python<'_>,
+        text: &str,
+        locked_joints: Option<Vec<String>>,
+    ) -> PyResult<Self> {
+        Self::from_text(py, text, locked_joints)
+    }
+
+    /// The single link of Sect. 2.1 of the paper, in N·mm units: link inertia M
+    /// [N·mm·s²/rad], mass m [kg], centre-of-mass distance d [mm], gravity g0 [mm/s²];
+    /// g(q) = m d g0 sin q (245.25 N·mm with the defaults), q = 0 hanging down.
+    #[staticmethod]
+    #[pyo3(signature = (inertia = 8.333, mass = 0.1, com_distance = 250.0, g0 = 9810.0))]
+    fn single_link(
+        py: Python<'_>,
+        inertia: f64,
+        mass: f64,
+        com_distance: f64,
+        g0: f64,
+    ) -> PyResult<Self> {
+        samples::SingleLink {
+            inertia,
+            mass,
+            com_distance,
+            g0,
+        }
+        .model()
+        .map(Self::new)
+        .or_raise(py)
+    }
+
+    /// A planar two-link arm in the vertical x-y plane (gravity (0, -9.81, 0)), both joints
+    /// about z, uniform rods of lengths l1, l2 [m] and masses m1, m2 [kg].
+    #[staticmethod]
+    #[pyo3(signature = (l1 = 0.5, l2 = 0.5, m1 = 1.0, m2 = 1.0))]
+    fn two_link(py: Python<'_>, l1: f64, l2: f64, m1: f64, m2: f64) -> PyResult<Self> {
+        let check = |what: &str, x: f64| -> PyResult<()> {
+            if x.is_finite() && x > 0.0 {
+                Ok(())
+            } else {
+                Err::<(), _>(Self::invalid(
+                    what,
+                    &format!("must be finite and > 0, got {x}"),
+                ))
+                .or_raise(py)
+            }
+        };
+        check("l1", l1)?;
+        check("l2", l2)?;
+        check("m1", m1)?;
+        check("m2", m2)?;
+        Ok(Self::new(samples::two_link(l1, l2, m1, m2)))
+    }
+
+    /// An n-link spatial serial chain (SI; revolute joints about z, y, x in turn, 0.3 m
+    /// links of 1 kg), e.g. `Model.chain(24)`.
+    #[staticmethod]
+    fn chain(py: Python<'_>, n: usize) -> PyResult<Self> {
+        if n > MAX_CHAIN {
+            return Err::<Self, _>(Self::invalid(
+                "n",
+                &format!("chain length {n} exceeds the maximum {MAX_CHAIN}"),
+            ))
+            .or_raise(py);
+        }
+        Ok(Self::new(samples::chain(n)))
+    }
+
+    /// The UR5 arm (6 revolute joints) from the bundled URDF.
+    #[staticmethod]
+    fn ur5(py: Python<'_>) -> PyResult<Self> {
+        py.detach(samples::ur5).map(Self::new).or_raise(py)
+    }
+
+    /// The Franka Panda as in its URDF: 7 arm joints + 2 finger joints (nv = 9).
+    #[staticmethod]
+    fn panda(py: Python<'_>) -> PyResult<Self> {
+        py.detach(samples::panda).map(Self::new).or_raise(py)
+    }
+
+    /// The 7-DoF Panda arm (both finger joints locked at 0).
+    #[staticmethod]
+    fn panda_arm(py: Python<'_>) -> PyResult<Self> {
+        py.detach(samples::panda_arm).map(Self::new).or_raise(py)
+    }
+
+    /// Baxter (nv = 19: head pan, two 7-DoF arms, two 2-finger grippers).
+    #[staticmethod]
+    fn baxter(py: Python<'_>) -> PyResult<Self> {
+        py.detach(samples::baxter).map(Self::new).or_raise(py)
+    }
+
+    /// The same model with another gravity vector (3,) in the root frame.
+    fn with_gravity(&self, py: Python<'_>, g: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let g = fixed::<3>(g, "g")?;
+        (*self.model)
+            .clone()
+            .with_gravity(g)
+            .map(Self::new)
+            .or_raise(py)
+    }
+
+    // ----- properties --------------------------------------------------------------------
+
+    /// Number of velocity (= position) coordinates.
+    #[getter(nv)]
+    fn get_nv(&self) -> usize {
+        self.nv()
+    }
+
+    /// The model's name (the URDF robot name).
+    #[getter]
+    fn name(&self) -> &str {
+        self.model.name()
+    }
+
+    /// Names of the moving joints in coordinate order (Pinocchio's order).
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.model.joint_names().to_vec()
+    }
+
+    /// Names of the frames (one per URDF link), the keys of `forward_kinematics`.
+    #[getter]
+    fn frame_names(&self) -> Vec<String> {
+        self.model.frames().iter().map(|f| f.name.clone()).collect()
+    }
+
+    /// Gravity acceleration (3,) in the root frame (set it with `with_gravity`).
+    #[getter]
+    fn gravity_vector<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array1(py, &self.model.gravity())
+    }
+
+    /// Lower position limits (nv,) (-inf where the model gives none).
+    #[getter]
+    fn lower_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let v: Vec<f64> = self.model.limits().iter().map(|l| l.lower).collect();
+        array1(py, &v)
+    }
+
+    /// Upper position limits (nv,) (+inf where the model gives none).
+    #[getter]
+    fn upper_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let v: Vec<f64> = self.model.limits().iter().map(|l| l.upper).collect();
+        array1(py, &v)
+    }
+
+    /// Velocity limits (nv,) (+inf where the model gives none).
+    #[getter]
+    fn velocity_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let v: Vec<f64> = self.model.limits().iter().map(|l| l.velocity).collect();
+        array1(py, &v)
+    }
+
+    /// Effort limits (nv,) (+inf where the model gives none).
+    #[getter]
+    fn effort_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let v: Vec<f64> = self.model.limits().iter().map(|l| l.effort).collect();
+        array1(py, &v)
+    }
+
+    /// Total mass of the moving bodies.
+    #[getter]
+    fn total_mass(&self) -> f64 {
+        self.model.total_mass()
+    }
+
+    /// A `Model` is immutable: a copy is the model itself.
+    fn __copy__(slf: Py<Self>) -> Py<Self> {
+        slf
+    }
+
+    /// A `Model` is immutable: a deep copy is the model itself.
+    #[pyo3(signature = (_memo, /))]
+    fn __deepcopy__(slf: Py<Self>, _memo: &Bound<'_, PyAny>) -> Py<Self> {
+        slf
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let name = PyString::new(py, self.model.name()).repr()?;
+        Ok(format!("Model(name={name}, nv={})", self.nv()))
+    }
+
+    // ----- algorithms --------------------------------------------------------------------
+
+    /// Inverse dynamics tau = M(q) a + c(q, v) + g(q) (RNEA).
+    fn rnea<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        a: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let [q, v, a] = self.vectors([(q, "q"), (v, "v"), (a, "a")])?;
+        let tau = self.run(py, self.nv(), move |m, d| {
+            Ok(flex_dyn::rnea(m, d, &q, &v, &a)?.as_slice().to_vec())
+        })?;
+        Ok(array1(py, &tau))
+    }
+
+    /// tau, its first and second time derivatives along a motion with derivatives
+    /// (q, v, a, jerk, snap) = (q, q', q'', q'''), q''''), in one O(n) pass (high-order RNEA).
+    /// `gravity=False` leaves gravity out (tau - g and its derivatives).
+    #[pyo3(signature = (q, v, a, jerk, snap, gravity = true))]
+    #[allow(clippy::too_many_arguments)]
+    fn rnea_derivatives<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        a: &Bound<'py, PyAny>,
+        jerk: &Bound<'py, PyAny>,
+        snap: &Bound<'py, PyAny>,
+        gravity: bool,
+    ) -> PyResult<Triple<'py>> {
+        let [q, v, a, jerk, snap] =
+            self.vectors([(q, "q"), (v, "v"), (a, "a"), (jerk, "jerk"), (snap, "snap")])?;
+        let options = HighOrderOptions {
+            gravity,
+            second_derivative: true,
+        };
+        let (tau, dtau, ddtau) = self.run(py, 3 * self.nv(), move |m, d| {
+            let r = flex_dyn::rnea_derivatives_with(m, d, &q, &v, &a, &jerk, Some(&snap), options)?;
+            Ok((
+                r.tau.as_slice().to_vec(),
+                r.dtau.as_slice().to_vec(),
+                r.ddtau.as_slice().to_vec(),
+            ))
+        })?;
+        Ok((array1(py, &tau), array1(py, &dtau), array1(py, &ddtau)))
+    }
+
+    /// tau and its first time derivative along (q, v, a, jerk), with gravity.
+    fn rnea_first_derivative<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        a: &Bound<'py, PyAny>,
+        jerk: &Bound<'py, PyAny>,
+    ) -> PyResult<Pair<'py>> {
+        let [q, v, a, jerk] = self.vectors([(q, "q"), (v, "v"), (a, "a"), (jerk, "jerk")])?;
+        let (tau, dtau) = self.run(py, 2 * self.nv(), move |m, d| {
+            let (tau, dtau) = flex_dyn::rnea_first_derivative(m, d, &q, &v, &a, &jerk)?;
+            Ok((tau.as_slice().to_vec(), dtau.as_slice().to_vec()))
+        })?;
+        Ok((array1(py, &tau), array1(py, &dtau)))
+    }
+
+    /// Generalized gravity g(q).
+    fn gravity<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let [q] = self.vectors([(q, "q")])?;
+        let g = self.run(py, self.nv(), move |m, d| {
+            Ok(flex_dyn::gravity(m, d, &q)?.as_slice().to_vec())
+        })?;
+        Ok(array1(py, &g))
+    }
+
+    /// g, g' = dg/dq v and g'' = dg/dq a + v^T d2g/dq2 v along a motion through (q, v, a).
+    fn gravity_derivatives<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        a: &Bound<'py, PyAny>,
+    ) -> PyResult<Triple<'py>> {
+        let [q, v, a] = self.vectors([(q, "q"), (v, "v"), (a, "a")])?;
+        let (g, dg, ddg) = self.run(py, 2 * self.nv(), move |m, d| {
+            let (g, dg, ddg) = flex_dyn::gravity_derivatives(m, d, &q, &v, &a)?;
+            Ok((
+                g.as_slice().to_vec(),
+                dg.as_slice().to_vec(),
+                ddg.as_slice().to_vec(),
+            ))
+        })?;
+        Ok((array1(py, &g), array1(py, &dg), array1(py, &ddg)))
+    }
+
+    /// The gravity Jacobian dg/dq (nv, nv).
+    fn gravity_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let [q] = self.vectors([(q, "q")])?;
+        let n = self.nv();
+        let j = self.run(py, n * n, move |m, d| {
+            Ok(row_major(flex_dyn::gravity_jacobian(m, d, &q)?))
+        })?;
+        array2(py, n, n, j)
+    }
+
+    /// The joint-space mass matrix M(q) (nv, nv), symmetric (CRBA).
+    fn mass_matrix<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let [q] = self.vectors([(q, "q")])?;
+        let n = self.nv();
+        let mm = self.run(py, n * n, move |m, d| {
+            Ok(row_major(flex_dyn::crba(m, d, &q)?))
+        })?;
+        array2(py, n, n, mm)
+    }
+
+    /// The lower Cholesky factor L of the mass matrix, M(q) = L L^T (nv, nv).
+    /// Raises SingularError if M(q) is not positive definite.
+    fn cholesky<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let [q] = self.vectors([(q, "q")])?;
+        let n = self.nv();
+        let l = self.run(py, n * n, move |m, d| {
+            flex_dyn::crba(m, d, &q)?;
+            Ok(row_major(flex_dyn::cholesky(m, d)?))
+        })?;
+        array2(py, n, n, l)
+    }
+
+    /// Nonlinear effects c(q, v) + g(q).
+    fn nonlinear_effects<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let [q, v] = self.vectors([(q, "q"), (v, "v")])?;
+        let h = self.run(py, self.nv(), move |m, d| {
+            Ok(flex_dyn::nonlinear_effects(m, d, &q, &v)?
+                .as_slice()
+                .to_vec())
+        })?;
+        Ok(array1(py, &h))
+    }
+
+    /// Coriolis and centrifugal torques c(q, v) (no gravity).
+    fn coriolis<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let [q, v] = self.vectors([(q, "q"), (v, "v")])?;
+        let c = self.run(py, self.nv(), move |m, d| {
+            Ok(flex_dyn::coriolis(m, d, &q, &v)?.as_slice().to_vec())
+        })?;
+        Ok(array1(py, &c))
+    }
+
+    /// Forward dynamics a = M(q)^-1 (tau - c(q, v) - g(q)).
+    /// Raises SingularError if M(q) is not positive definite.
+    fn forward_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let [q, v, tau] = self.vectors([(q, "q"), (v, "v"), (tau, "tau")])?;
+        let n = self.nv();
+        let ddq = self.run(py, n * n, move |m, d| {
+            Ok(flex_dyn::forward_dynamics(m, d, &q, &v, &tau)?
+                .as_slice()
+                .to_vec())
+        })?;
+        Ok(array1(py, &ddq))
+    }
+
+    /// World placement of every frame as a 4x4 homogeneous transform, keyed by frame name.
+    fn forward_kinematics<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let [q] = self.vectors([(q, "q")])?;
+        let n_frames = self.model.frames().len();
+        let placements = self.run(py, self.nv() + n_frames, move |m, d| {
+            let frames = flex_dyn::forward_kinematics(m, d, &q)?;
+            Ok(frames
+                .iter()
+                .map(|x| {
+                    let mut h = Vec::with_capacity(16);
+                    for (row, t) in x.rotation.row_iter().zip(x.translation.iter()) {
+                        h.extend(row.iter());
+                        h.push(*t);
+                    }
+                    h.extend([0.0, 0.0, 0.0, 1.0]);
+                    h
+                })
+                .collect::<Vec<Vec<f64>>>())
+        })?;
+        let out = PyDict::new(py);
+        for (frame, h) in self.model.frames().iter().zip(placements) {
+            out.set_item(&frame.name, array2(py, 4, 4, h)?)?;
+        }
+        Ok(out)
+    }
+}
+
+/// Add the dynamics classes to the module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyModel>()
+}

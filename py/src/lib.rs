@@ -1,0 +1,26 @@
+//! Python bindings of flexjoint: the private compiled module `flexjoint._flexjoint`.
+//!
+//! The public names are re-exported by the pure-Python package `flexjoint`
+//! (`py/python/flexjoint/__init__.py`), and typed in `_flexjoint.pyi`.
+//!
+//! Modules:
+//! - [`errors`]: the exception hierarchy and the mapping from the crates' error enums;
+//! - [`convert`]: argument conversion (array-likes → checked `Vec<f64>`) and result arrays;
+//! - [`dynamics`]: `Model` (flex-dyn);
+//! - later `controllers` (flex-ctrl) and `sim` (flex-sim), registered the same way.
+#![allow(missing_docs)]
+
+use pyo3::prelude::*;
+
+mod convert;
+mod dynamics;
+mod errors;
+
+/// The compiled module; the public names are re-exported by the `flexjoint` package.
+#[pymodule]
+fn _flexjoint(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    dynamics::register(m)?;
+    Ok(())
+}
