@@ -4,7 +4,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::error::{DynError, Result};
 use crate::model::Model;
-use crate::spatial::{Force, Inertia, Motion, Se3};
+use crate::spatial::{Force, Inertia, Motion, Se3, Vec3};
 
 /// Every buffer the algorithms write, allocated once by [`Data::new`]. Algorithms take
 /// `(&Model, &mut Data, inputs…)`, write into the fields below and return a reference to the
@@ -43,8 +43,9 @@ pub struct Data {
     /// body `i`'s velocity components in frame `i` (high-order RNEA).
     pub vd: Vec<[Motion; 4]>,
     /// Gravity seen by body `i` and its time derivatives, `gd[i][k]`, k = 0..=2: the root
-    /// acceleration −g expressed in frame `i` (high-order RNEA and gravity derivatives).
-    pub gd: Vec<[Motion; 3]>,
+    /// acceleration −g expressed in frame `i` — a pure linear acceleration [m/s², and its
+    /// derivatives] (high-order RNEA and gravity derivatives).
+    pub gd: Vec<[Vec3; 3]>,
     /// Time derivatives of the body forces, `fd[i][k]`, k = 0..=2, in frame `i`.
     pub fd: Vec<[Force; 3]>,
     /// τ̇ of the last [`crate::rnea_derivatives`] call (size `nv`).
@@ -82,7 +83,7 @@ impl Data {
             ddq: DVector::zeros(nv),
             ycrb: vec![Inertia::ZERO; nj],
             vd: vec![[Motion::ZERO; 4]; nj],
-            gd: vec![[Motion::ZERO; 3]; nj],
+            gd: vec![[Vec3::zeros(); 3]; nj],
             fd: vec![[Force::ZERO; 3]; nj],
             dtau: DVector::zeros(nv),
             ddtau: DVector::zeros(nv),

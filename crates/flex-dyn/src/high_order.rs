@@ -32,8 +32,9 @@ use nalgebra::{DMatrix, DVector};
 use crate::algorithms::{at, at_mut, project, root_acceleration, subspace, update_placements};
 use crate::data::{Data, check_vec};
 use crate::error::Result;
+use crate::model::JointKind;
 use crate::model::Model;
-use crate::spatial::{Force, Motion};
+use crate::spatial::{Force, Motion, Vec3};
 
 /// How much of the high-order RNEA to compute.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -155,26 +156,85 @@ pub fn rnea_first_derivative<'d>(
     Ok((r.tau, r.dtau))
 }
 
+/// `Sᵢ × m` (spatial cross product by the unit joint motion), skipping the zero half of S.
+#[inline(always)]
+fn s_cross(kind: &JointKind, m: &Motion) -> Motion {
+    match kind {
+        JointKind::Revolute { axis } => Motion {
+            angular: axis.cross(&m.angular),
+            linear: axis.cross(&m.linear),
+        },
+        JointKind::Prismatic { axis } => Motion {
+            angular: Vec3::zeros(),
+            linear: axis.cross(&m.angular),
+        },
+    }
+}
+
+/// `Sᵢ ×* f` (spatial cross product on a force), skipping the zero half of S.
+#[inline(always)]
+fn s_cross_force(kind: &JointKind, f: &Force) -> Force {
+    match kind {
+        JointKind::Revolute { axis } => Force {
+            angular: axis.cross(&f.angular),
+            linear: axis.cross(&f.linear),
+        },
+        JointKind::Prismatic { axis } => Force {
+            angular: axis.cross(&f.linear),
+            linear: Vec3::zeros(),
+        },
+    }
+}
+
+/// The gravity chain: γ is a pure linear acceleration (zero angular part) in every frame,
+/// so `X⁻¹γ = Rᵀγ` and `Sᵢ × (0, γ) = (0, u × γ)` for a revolute joint, 0 for a prismatic one.
+/// From `z = [Rᵀγ_λ, Rᵀγ_λ′, Rᵀγ_λ″]` (first `N` used) to γᵢ and its derivatives.
+#[inline(always)]
+fn gravity_chain_derivatives<const N: usize>(
+    kind: &JointKind,
+    q1: f64,
+    q2: f64,
+    z: [Vec3; N],
+) -> [Vec3; N] {
+    let mut y = z;
+    if let JointKind::Revolute { axis } = kind
+        && N > 1
+    {
+        let sz0 = axis.cross(&z[0]);
+        y[1] = z[1] - sz0 * q1;
+        if N > 2 {
+            let sz1 = axis.cross(&z[1]);
+            let ssz0 = axis.cross(&sz0);
+            y[2] = z[2] - sz1 * (2.0 * q1) - sz0 * q2 + ssz0 * (q1 * q1);
+        }
+    }
+    y
+}
+
 /// Apply `P₁…P₃` of the module docs: from `z = [X⁻¹w, X⁻¹w′, X⁻¹w″, X⁻¹w‴]` (first `n`
 /// used) to the derivatives `y⁽ᵏ⁾` of `y = X⁻¹w`, for joint rates `d = [q̇, q̈, q⁽³⁾]`.
 #[inline(always)]
-fn motion_derivatives<const N: usize>(s: &Motion, d: [f64; 3], z: [Motion; N]) -> [Motion; N] {
+fn motion_derivatives<const N: usize>(
+    kind: &JointKind,
+    d: [f64; 3],
+    z: [Motion; N],
+) -> [Motion; N] {
     let [q1, q2, q3] = d;
     let mut y = z;
     if N > 1 {
-        let sz0 = s.cross(&z[0]);
+        let sz0 = s_cross(kind, &z[0]);
         y[1] = z[1].add_scaled(-q1, &sz0);
         if N > 2 {
-            let sz1 = s.cross(&z[1]);
-            let ssz0 = s.cross(&sz0);
+            let sz1 = s_cross(kind, &z[1]);
+            let ssz0 = s_cross(kind, &sz0);
             y[2] = z[2]
                 .add_scaled(-2.0 * q1, &sz1)
                 .add_scaled(-q2, &sz0)
                 .add_scaled(q1 * q1, &ssz0);
             if N > 3 {
-                let sz2 = s.cross(&z[2]);
-                let ssz1 = s.cross(&sz1);
-                let sssz0 = s.cross(&ssz0);
+                let sz2 = s_cross(kind, &z[2]);
+                let ssz1 = s_cross(kind, &sz1);
+                let sssz0 = s_cross(kind, &ssz0);
                 y[3] = z[3]
                     .add_scaled(-3.0 * q1, &sz2)
                     .add_scaled(-3.0 * q2, &sz1)
@@ -191,14 +251,19 @@ fn motion_derivatives<const N: usize>(s: &Motion, d: [f64; 3], z: [Motion; N]) -
 /// Derivatives of `X*·f` in the child frame: `F₀ = f`, `F₁ = f′ + q̇ Ŝ*f`,
 /// `F₂ = f″ + 2q̇ Ŝ*f′ + q̈ Ŝ*f + q̇² Ŝ*²f` (first `N` used).
 #[inline(always)]
-fn force_derivatives<const N: usize>(s: &Motion, q1: f64, q2: f64, f: [Force; N]) -> [Force; N] {
+fn force_derivatives<const N: usize>(
+    kind: &JointKind,
+    q1: f64,
+    q2: f64,
+    f: [Force; N],
+) -> [Force; N] {
     let mut out = f;
     if N > 1 {
-        let sf0 = s.cross_force(&f[0]);
+        let sf0 = s_cross_force(kind, &f[0]);
         out[1] = f[1].add_scaled(q1, &sf0);
         if N > 2 {
-            let sf1 = s.cross_force(&f[1]);
-            let ssf0 = s.cross_force(&sf0);
+            let sf1 = s_cross_force(kind, &f[1]);
+            let ssf0 = s_cross_force(kind, &sf0);
             out[2] = f[2]
                 .add_scaled(2.0 * q1, &sf1)
                 .add_scaled(q2, &sf0)
@@ -206,6 +271,15 @@ fn force_derivatives<const N: usize>(s: &Motion, q1: f64, q2: f64, f: [Force; N]
         }
     }
     out
+}
+
+/// `v + (0, γ)`: an acceleration-level motion plus the (purely linear) gravity term.
+#[inline(always)]
+fn with_gravity_term(v: &Motion, gamma: &Vec3) -> Motion {
+    Motion {
+        angular: v.angular,
+        linear: v.linear + gamma,
+    }
 }
 
 /// The high-order recursion; `rates = [q̇, q̈, q⁽³⁾]`, `snap = q⁽⁴⁾` (None: stop at τ̇).
@@ -228,7 +302,7 @@ pub(crate) fn high_order_unchecked(
     };
     // data.vd[i] = [v, v′, v″, v‴]; data.gd[i] = [γ, γ′, γ″]; data.fd[i] = [f, f′, f″].
     *at_mut(&mut data.vd, 0)? = [Motion::ZERO; 4];
-    *at_mut(&mut data.gd, 0)? = [g0, Motion::ZERO, Motion::ZERO];
+    *at_mut(&mut data.gd, 0)? = [g0.linear, Vec3::zeros(), Vec3::zeros()];
     let second = snap.is_some();
     for i in 1..nj {
         let parent = *at(&model.parents, i)?;
@@ -253,31 +327,27 @@ pub(crate) fn high_order_unchecked(
                 x.act_inv_motion(&vp[2]),
                 x.act_inv_motion(&vp[3]),
             ];
-            let y = motion_derivatives(&s, [q1, q2, q3], z);
+            let y = motion_derivatives(kind, [q1, q2, q3], z);
             let vi = [
                 y[0].add_scaled(q1, &s),
                 y[1].add_scaled(q2, &s),
                 y[2].add_scaled(q3, &s),
                 y[3].add_scaled(q4, &s),
             ];
-            let zg = [
-                x.act_inv_motion(&gp[0]),
-                x.act_inv_motion(&gp[1]),
-                x.act_inv_motion(&gp[2]),
-            ];
-            let gi = motion_derivatives(&s, [q1, q2, q3], zg);
+            let rt = x.rotation.transpose();
+            let gi = gravity_chain_derivatives(kind, q1, q2, [rt * gp[0], rt * gp[1], rt * gp[2]]);
             let h0 = inertia.mul_motion(&vi[0]);
             let h1 = inertia.mul_motion(&vi[1]);
             let h2 = inertia.mul_motion(&vi[2]);
             let f0 = inertia
-                .mul_motion(&vi[1].add(&gi[0]))
+                .mul_motion(&with_gravity_term(&vi[1], &gi[0]))
                 .add(&vi[0].cross_force(&h0));
             let f1 = inertia
-                .mul_motion(&vi[2].add(&gi[1]))
+                .mul_motion(&with_gravity_term(&vi[2], &gi[1]))
                 .add(&vi[1].cross_force(&h0))
                 .add(&vi[0].cross_force(&h1));
             let f2 = inertia
-                .mul_motion(&vi[3].add(&gi[2]))
+                .mul_motion(&with_gravity_term(&vi[3], &gi[2]))
                 .add(&vi[2].cross_force(&h0))
                 .add_scaled(2.0, &vi[1].cross_force(&h1))
                 .add(&vi[0].cross_force(&h2));
@@ -288,23 +358,23 @@ pub(crate) fn high_order_unchecked(
                 x.act_inv_motion(&vp[1]),
                 x.act_inv_motion(&vp[2]),
             ];
-            let y = motion_derivatives(&s, [q1, q2, q3], z);
+            let y = motion_derivatives(kind, [q1, q2, q3], z);
             let vi = [
                 y[0].add_scaled(q1, &s),
                 y[1].add_scaled(q2, &s),
                 y[2].add_scaled(q3, &s),
                 Motion::ZERO,
             ];
-            let zg = [x.act_inv_motion(&gp[0]), x.act_inv_motion(&gp[1])];
-            let g2 = motion_derivatives(&s, [q1, q2, q3], zg);
-            let gi = [g2[0], g2[1], Motion::ZERO];
+            let rt = x.rotation.transpose();
+            let g2 = gravity_chain_derivatives(kind, q1, q2, [rt * gp[0], rt * gp[1]]);
+            let gi = [g2[0], g2[1], Vec3::zeros()];
             let h0 = inertia.mul_motion(&vi[0]);
             let h1 = inertia.mul_motion(&vi[1]);
             let f0 = inertia
-                .mul_motion(&vi[1].add(&gi[0]))
+                .mul_motion(&with_gravity_term(&vi[1], &gi[0]))
                 .add(&vi[0].cross_force(&h0));
             let f1 = inertia
-                .mul_motion(&vi[2].add(&gi[1]))
+                .mul_motion(&with_gravity_term(&vi[2], &gi[1]))
                 .add(&vi[1].cross_force(&h0))
                 .add(&vi[0].cross_force(&h1));
             (vi, gi, [f0, f1, Force::ZERO])
@@ -325,17 +395,16 @@ pub(crate) fn high_order_unchecked(
         }
         if parent > 0 {
             let x = *at(&data.li_m_i, i)?;
-            let s = subspace(kind, 1.0);
             let q1 = *at(v, k)?;
             let q2 = *at(a, k)?;
             let fp = at_mut(&mut data.fd, parent)?;
             if second {
-                let big = force_derivatives(&s, q1, q2, fi);
+                let big = force_derivatives(kind, q1, q2, fi);
                 for (dst, src) in fp.iter_mut().zip(&big) {
                     dst.add_assign(&x.act_force(src));
                 }
             } else {
-                let big = force_derivatives(&s, q1, q2, [fi[0], fi[1]]);
+                let big = force_derivatives(kind, q1, q2, [fi[0], fi[1]]);
                 for (dst, src) in fp.iter_mut().zip(&big) {
                     dst.add_assign(&x.act_force(src));
                 }
@@ -376,9 +445,11 @@ fn gravity_chain<const N: usize>(
     a: Option<&[f64]>,
 ) -> Result<()> {
     let nj = model.njoints();
-    let mut root = [Motion::ZERO; 3];
-    root[0] = root_acceleration(model);
-    *at_mut(&mut data.gd, 0)? = root;
+    *at_mut(&mut data.gd, 0)? = [
+        root_acceleration(model).linear,
+        Vec3::zeros(),
+        Vec3::zeros(),
+    ];
     for i in 1..nj {
         let parent = *at(&model.parents, i)?;
         let kind = at(&model.kinds, i)?;
@@ -390,17 +461,21 @@ fn gravity_chain<const N: usize>(
             None => 0.0,
         };
         let gp = *at(&data.gd, parent)?;
-        let mut z = [Motion::ZERO; N];
+        let rt = x.rotation.transpose();
+        let mut z = [Vec3::zeros(); N];
         for (zk, gk) in z.iter_mut().zip(&gp) {
-            *zk = x.act_inv_motion(gk);
+            *zk = rt * gk;
         }
-        let gi = motion_derivatives(&subspace(kind, 1.0), [q1, q2, 0.0], z);
+        let gi = gravity_chain_derivatives(kind, q1, q2, z);
         let inertia = at(&model.inertias, i)?;
-        let mut full = [Motion::ZERO; 3];
+        let mut full = [Vec3::zeros(); 3];
         let mut f = [Force::ZERO; 3];
         for ((dst, fk), g) in full.iter_mut().zip(f.iter_mut()).zip(&gi) {
             *dst = *g;
-            *fk = inertia.mul_motion(g);
+            *fk = inertia.mul_motion(&Motion {
+                angular: Vec3::zeros(),
+                linear: *g,
+            });
         }
         *at_mut(&mut data.gd, i)? = full;
         *at_mut(&mut data.fd, i)? = f;
@@ -422,7 +497,7 @@ fn gravity_chain<const N: usize>(
                 Some(a) => *at(a, k)?,
                 None => 0.0,
             };
-            let big = force_derivatives(&subspace(kind, 1.0), q1, q2, fi);
+            let big = force_derivatives(kind, q1, q2, fi);
             let fp = at_mut(&mut data.fd, parent)?;
             for (dst, src) in fp.iter_mut().zip(big.iter()).take(N) {
                 dst.add_assign(&x.act_force(src));
