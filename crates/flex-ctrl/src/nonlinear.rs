@@ -1,0 +1,534 @@
+//! Joints with nonlinear flexibility (Sect. 4 of 000_daacad520e10b47d.txt), generalised to
+//! n joints: dynamic gravity cancellation (26) with the target deformation φ₀ of (28) and its
+//! rate φ̇₀ of (30).
+//!
+//! # Model
+//!
+//! The text writes the single-link model (22–23); for n joints with diagonal (per-joint)
+//! flexibility τ_e(φ) = (τ_e,1(φ₁), …, τ_e,n(φₙ)), motor inertia B and damping D_q, D_θ:
+//!
+//! ```text
+//! M(q)q̈ + c(q, q̇) + g(q) + D_q q̇ + τ_e(φ) = 0          (22), n-DoF
+//! B θ̈ + D_θ θ̇ − τ_e(φ) = τ                               (23), n-DoF,   φ = q − θ
+//! ```
+//!
+//! and the gravity-free target (24–25) is the same with g ≡ 0 and every variable labelled 0.
+//!
+//! # The n-DoF law (derived here; the text states only the single-dof (26))
+//!
+//! Imposing q ≡ q₀ (so q, q̇, q̈, q⁽³⁾, q⁽⁴⁾ agree and so do M(q)q̈ + c + D_q q̇ and all its
+//! time derivatives), the link equations give, **joint by joint** because τ_e is diagonal,
+//!
+//! ```text
+//! τ_e(φ₀) = g(q) + τ_e(φ)                              (28)  ⇒ φ₀
+//! σ(φ₀)φ̇₀ = σ(φ)φ̇ + ġ                                 (30)  ⇒ φ̇₀,  θ̇₀ = q̇ − φ̇₀
+//! σ′(φ₀)φ̇₀² + σ(φ₀)φ̈₀ = σ′(φ)φ̇² + σ(φ)φ̈ + g̈            (second derivative of (28))
+//! ```
+//!
+//! with φ̈ = q̈ − θ̈, θ̈ = B⁻¹(τ + τ_e(φ) − D_θθ̇) from (23) and the same for the target with
+//! τ₀. Solving the last line for τ (scalars per joint, σ = σ(φ), σ₀ = σ(φ₀)):
+//!
+//! ```text
+//! τ = D_θθ̇ − τ_e(φ) + B q̈ (σ − σ₀)/σ + (σ₀/σ)(τ₀ + τ_e(φ₀) − D_θθ̇₀)
+//!       + (B/σ)(σ′(φ)φ̇² − σ′(φ₀)φ̇₀²) + (B/σ) g̈
+//!   = τ_g + α_g τ₀,        α_g = σ(φ₀)/σ(φ)                              (26), n-DoF
+//! ```
+//!
+//! where q̈ is the full link acceleration from (22) (n-DoF: M⁻¹(−c − g − D_q q̇ − τ_e(φ))) and
+//! ġ, g̈ = ∂g/∂q q̈ + q̇ᵀ∂²g/∂q²q̇ come from the O(n) gravity recursion of flex-dyn.
+//! Substituting (28), (30) and, for a single link, τ_e(φ) = −Mq̈ − D_q q̇ − g, this is
+//! **exactly the printed (26)**:
+//!
+//! ```text
+//! τ = g + (D_θ/σ)ġ + (B/σ)g̈ + ((σ − σ₀)/σ)((B + M)q̈ + (D_q + D_θ)q̇)
+//!       + (B/σ)(σ′(φ)φ̇² − σ′(φ₀)φ̇₀²) + (σ₀/σ)τ₀
+//! ```
+//!
+//! For n joints "M q̈" in that form becomes the j-th entry of M(q)q̈ + c(q, q̇). For σ ≡ K
+//! (σ′ ≡ 0, σ₀ = σ) it reduces to (12–13). Both facts are checked in
+//! `tests/nonlinear_cancellation.rs`, where the defining property (q̈, q⁽³⁾, q⁽⁴⁾ of the
+//! gravity-loaded plant under τ equal those of the gravity-free plant at the matched state
+//! θ₀ = q − φ₀, θ̇₀ = q̇ − φ̇₀ under τ₀) is verified by finite differences of the plant
+//! equations.
+//!
+//! Notes on the machine-extracted text: the printed (25) reads "Bθ₀ + D_θθ₀" and should read
+//! Bθ̈₀ + D_θθ̇₀; the factor below (26) is named α_q in one place and α_g in (26) (same
+//! quantity); in (28) "∂U_e/∂q" and "∂τ_e/∂q" are derivatives with respect to φ (equal
+//! because φ = q − θ). The formulas above were re-derived, not copied.
+//!
+//! # Transmissions
+//!
+//! Each joint owns its characteristic as a [`SharedTransmission`]
+//! (`Arc<dyn Transmission + Send + Sync>`): joints may mix [`crate::Cubic`],
+//! [`crate::Linear`], [`crate::VsaII`] or any user [`crate::Characteristic`]; the controller
+//! stays `Clone + Send + Sync`, and one dynamic call per joint and step costs a few ns.
+//! φ₀ is the closed-form real root for [`crate::Cubic`] (the formula after (29)) and
+//! [`crate::Linear`], and the safeguarded Newton iteration of [`solve_deformation`]
+//! otherwise, warm-started from the previous φ₀ of the same joint.
+
+use std::sync::Arc;
+
+use flex_dyn::{
+    Data, Model, cholesky, crba, gravity_derivatives, mass_solve_in_place, nonlinear_effects,
+};
+use nalgebra::DVector;
+
+use crate::elastic::{ElasticState, check_input, check_output};
+use crate::error::{CtrlError, Result};
+use crate::transmission::{Transmission, TransmissionEval, check_param, solve_deformation};
+
+/// A per-joint flexibility characteristic τ_e(φ) shared between controllers (eqs. (22–23),
+/// (29), (31–33) of 000_daacad520e10b47d.txt). Build with `Arc::new(Cubic::new(k, kc)?)`.
+pub type SharedTransmission = Arc<dyn Transmission + Send + Sync>;
+
+/// `x[i]`, or a `DimensionMismatch` instead of a panic (sizes are validated before use, so
+/// this never fails in practice).
+#[inline]
+pub(crate) fn at(x: &[f64], i: usize, what: &'static str) -> Result<f64> {
+    x.get(i).copied().ok_or(CtrlError::DimensionMismatch {
+        what,
+        expected: i + 1,
+        got: x.len(),
+    })
+}
+
+/// Write `x[i] = v`, or a `DimensionMismatch` instead of a panic.
+#[inline]
+pub(crate) fn put(x: &mut [f64], i: usize, v: f64, what: &'static str) -> Result<()> {
+    let got = x.len();
+    let slot = x.get_mut(i).ok_or(CtrlError::DimensionMismatch {
+        what,
+        expected: i + 1,
+        got,
+    })?;
+    *slot = v;
+    Ok(())
+}
+
+/// Validate a parameter vector: length `n`, finite, `> 0` (`strict`) or `≥ 0`.
+pub(crate) fn check_params(what: &'static str, x: &[f64], n: usize, strict: bool) -> Result<()> {
+    if x.len() != n {
+        return Err(CtrlError::DimensionMismatch {
+            what,
+            expected: n,
+            got: x.len(),
+        });
+    }
+    for (i, v) in x.iter().enumerate() {
+        if strict {
+            check_param(
+                &format!("{what}[{i}]"),
+                *v,
+                *v > 0.0,
+                "must be finite and > 0",
+            )?;
+        } else {
+            check_param(
+                &format!("{what}[{i}]"),
+                *v,
+                *v >= 0.0,
+                "must be finite and >= 0",
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// The link acceleration q̈ = M(q)⁻¹(−c(q, q̇) − g(q) − D_q q̇ − τ_link) of the link equation
+/// ((22), (31), (44) of 000_daacad520e10b47d.txt, n-DoF), τ_link being the total
+/// flexibility torque on each joint. Leaves c + g in `data.nle`, M in `data.m` and its
+/// Cholesky factor in `data.chol`. Allocation free.
+pub(crate) fn link_acceleration(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    dq: &[f64],
+    d_q: &DVector<f64>,
+    tau_link: &DVector<f64>,
+    qdd: &mut DVector<f64>,
+) -> Result<()> {
+    nonlinear_effects(model, data, q, dq)?;
+    for ((((out, nle), d), v), t) in qdd
+        .iter_mut()
+        .zip(data.nle.iter())
+        .zip(d_q.iter())
+        .zip(dq)
+        .zip(tau_link.iter())
+    {
+        *out = -nle - d * v - t;
+    }
+    crba(model, data, q)?;
+    cholesky(model, data)?;
+    mass_solve_in_place(model, data, qdd.as_mut_slice())?;
+    check_output("link acceleration", qdd)
+}
+
+/// Per-joint parameters of n joints with nonlinear flexibility (model (22–23) of
+/// 000_daacad520e10b47d.txt, n-DoF, all diagonal): a characteristic τ_e,j, the motor inertia
+/// B_j > 0 and the viscous coefficients D_q,j, D_θ,j ≥ 0.
+#[derive(Clone)]
+pub struct NonlinearJoints {
+    transmissions: Vec<SharedTransmission>,
+    b: DVector<f64>,
+    d_q: DVector<f64>,
+    d_theta: DVector<f64>,
+}
+
+impl core::fmt::Debug for NonlinearJoints {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("NonlinearJoints")
+            .field(
+                "transmissions",
+                &self
+                    .transmissions
+                    .iter()
+                    .map(|t| t.name())
+                    .collect::<Vec<_>>(),
+            )
+            .field("b", &self.b.as_slice())
+            .field("d_q", &self.d_q.as_slice())
+            .field("d_theta", &self.d_theta.as_slice())
+            .finish()
+    }
+}
+
+impl NonlinearJoints {
+    /// Joints from one characteristic per joint and per-joint B (> 0), D_q, D_θ (≥ 0), all
+    /// of the same length n (model (22–23) of 000_daacad520e10b47d.txt).
+    ///
+    /// # Errors
+    /// [`CtrlError::DimensionMismatch`] for unequal lengths, [`CtrlError::InvalidParameter`]
+    /// for a non-finite or out-of-range value.
+    pub fn new(
+        transmissions: Vec<SharedTransmission>,
+        b: &[f64],
+        d_q: &[f64],
+        d_theta: &[f64],
+    ) -> Result<Self> {
+        let n = transmissions.len();
+        check_params("B", b, n, true)?;
+        check_params("D_q", d_q, n, false)?;
+        check_params("D_theta", d_theta, n, false)?;
+        Ok(Self {
+            transmissions,
+            b: DVector::from_column_slice(b),
+            d_q: DVector::from_column_slice(d_q),
+            d_theta: DVector::from_column_slice(d_theta),
+        })
+    }
+
+    /// The same characteristic and parameters on each of `n` joints.
+    ///
+    /// # Errors
+    /// As [`NonlinearJoints::new`].
+    pub fn uniform<T: Transmission + Send + Sync + 'static>(
+        n: usize,
+        transmission: T,
+        b: f64,
+        d_q: f64,
+        d_theta: f64,
+    ) -> Result<Self> {
+        let t: SharedTransmission = Arc::new(transmission);
+        Self::new(vec![t; n], &vec![b; n], &vec![d_q; n], &vec![d_theta; n])
+    }
+
+    /// Number of joints.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.transmissions.len()
+    }
+
+    /// Whether there are no joints.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.transmissions.is_empty()
+    }
+
+    /// The characteristics τ_e,j.
+    #[must_use]
+    pub fn transmissions(&self) -> &[SharedTransmission] {
+        &self.transmissions
+    }
+
+    /// Motor inertias B.
+    #[must_use]
+    pub fn motor_inertia(&self) -> &DVector<f64> {
+        &self.b
+    }
+
+    /// Link damping D_q.
+    #[must_use]
+    pub fn link_damping(&self) -> &DVector<f64> {
+        &self.d_q
+    }
+
+    /// Motor damping D_θ.
+    #[must_use]
+    pub fn motor_damping(&self) -> &DVector<f64> {
+        &self.d_theta
+    }
+}
+
+/// Dynamic gravity cancellation for n joints with nonlinear flexibility: eq. (26) of
+/// 000_daacad520e10b47d.txt generalised to n joints (derivation in the module docs),
+///
+/// ```text
+/// τ = D_θθ̇ − τ_e(φ) + B q̈ (σ − σ₀)/σ + (σ₀/σ)(τ₀ + τ_e(φ₀) − D_θθ̇₀)
+///       + (B/σ)(σ′(φ)φ̇² − σ′(φ₀)φ̇₀²) + (B/σ) g̈  =  τ_g + α_g τ₀        (26)
+/// ```
+///
+/// per joint, with φ₀ from (28) τ_e(φ₀) = g(q) + τ_e(φ), φ̇₀ from (30)
+/// σ(φ₀)φ̇₀ = σ(φ)φ̇ + ġ, θ̇₀ = q̇ − φ̇₀, q̈ from the link equation (22) and ġ, g̈ from the
+/// O(n) gravity recursion. With the initial matching (27), the link moves as the gravity-free
+/// robot (24–25) driven by τ₀.
+///
+/// Built once ([`NonlinearCancellation::new`]); [`NonlinearCancellation::compute`] allocates
+/// nothing, never panics, rejects non-finite/mis-sized inputs and never returns NaN/inf.
+#[derive(Debug, Clone)]
+pub struct NonlinearCancellation {
+    model: Model,
+    joints: NonlinearJoints,
+    data: Data,
+    eval: Vec<TransmissionEval>,
+    tau_link: DVector<f64>,
+    qdd: DVector<f64>,
+    phi0: DVector<f64>,
+    dphi0: DVector<f64>,
+    alpha_g: DVector<f64>,
+    tau_g: DVector<f64>,
+    tau: DVector<f64>,
+    iterations: Vec<usize>,
+    warm: bool,
+}
+
+impl NonlinearCancellation {
+    /// Build the law for `model` with one set of joint parameters per joint.
+    ///
+    /// # Errors
+    /// [`CtrlError::DimensionMismatch`] if `joints.len() != model.nv()`.
+    pub fn new(model: &Model, joints: &NonlinearJoints) -> Result<Self> {
+        let n = model.nv();
+        if joints.len() != n {
+            return Err(CtrlError::DimensionMismatch {
+                what: "nonlinear joints",
+                expected: n,
+                got: joints.len(),
+            });
+        }
+        Ok(Self {
+            model: model.clone(),
+            joints: joints.clone(),
+            data: Data::new(model),
+            eval: vec![TransmissionEval::default(); n],
+            tau_link: DVector::zeros(n),
+            qdd: DVector::zeros(n),
+            phi0: DVector::zeros(n),
+            dphi0: DVector::zeros(n),
+            alpha_g: DVector::zeros(n),
+            tau_g: DVector::zeros(n),
+            tau: DVector::zeros(n),
+            iterations: vec![0; n],
+            warm: false,
+        })
+    }
+
+    /// Number of joints.
+    #[must_use]
+    pub fn nv(&self) -> usize {
+        self.model.nv()
+    }
+
+    /// Forget the previous φ₀ (the next Newton solve starts from the measured φ).
+    pub fn reset(&mut self) {
+        self.warm = false;
+    }
+
+    /// The motor torque τ of (26) (n-DoF) at the measured state `s` (q, θ, q̇, θ̇, each n)
+    /// for the gravity-free command `tau0` (n): the link then moves as the gravity-free
+    /// robot (24–25) under τ₀.
+    ///
+    /// # Errors
+    /// [`CtrlError::DimensionMismatch`] / [`CtrlError::NonFinite`] for bad inputs; errors of
+    /// the characteristic ([`CtrlError::OutOfDomain`]), of [`solve_deformation`]
+    /// ([`CtrlError::NoConvergence`]) and of the dynamics; [`CtrlError::Singular`] if
+    /// σ(φ) or σ(φ₀) vanishes; [`CtrlError::NonFinite`] instead of a non-finite output.
+    pub fn compute(&mut self, s: &ElasticState<'_>, tau0: &[f64]) -> Result<&DVector<f64>> {
+        let n = self.nv();
+        s.check(n)?;
+        check_input("tau0", tau0, n)?;
+        // Measured deformations φ = q − θ and τ_e, σ, σ′ there.
+        for (((e, t), q), th) in self
+            .eval
+            .iter_mut()
+            .zip(&self.joints.transmissions)
+            .zip(s.q)
+            .zip(s.theta)
+        {
+            *e = t.eval(q - th)?;
+        }
+        for (tl, e) in self.tau_link.iter_mut().zip(&self.eval) {
+            *tl = e.tau;
+        }
+        // q̈ from (22), then g, ġ, g̈ along (q, q̇, q̈).
+        link_acceleration(
+            &self.model,
+            &mut self.data,
+            s.q,
+            s.dq,
+            &self.joints.d_q,
+            &self.tau_link,
+            &mut self.qdd,
+        )?;
+        gravity_derivatives(&self.model, &mut self.data, s.q, s.dq, self.qdd.as_slice())?;
+        for i in 0..n {
+            self.joint(s, tau0, i)?;
+        }
+        check_output("phi0", &self.phi0)?;
+        check_output("dphi0", &self.dphi0)?;
+        check_output("alpha_g", &self.alpha_g)?;
+        check_output("gravity-cancelling torque", &self.tau_g)?;
+        check_output("torque", &self.tau)?;
+        self.warm = true;
+        Ok(&self.tau)
+    }
+
+    /// Eqs. (28), (30) and (26) for joint `i` (q̈ and g, ġ, g̈ already computed).
+    fn joint(&mut self, s: &ElasticState<'_>, tau0: &[f64], i: usize) -> Result<()> {
+        let t = self
+            .joints
+            .transmissions
+            .get(i)
+            .ok_or(CtrlError::DimensionMismatch {
+                what: "transmissions",
+                expected: i + 1,
+                got: self.joints.transmissions.len(),
+            })?;
+        let e = self
+            .eval
+            .get(i)
+            .copied()
+            .ok_or(CtrlError::DimensionMismatch {
+                what: "evaluations",
+                expected: i + 1,
+                got: self.eval.len(),
+            })?;
+        let q = at(s.q, i, "q")?;
+        let th = at(s.theta, i, "theta")?;
+        let dq = at(s.dq, i, "dq")?;
+        let dth = at(s.dtheta, i, "dtheta")?;
+        let t0 = at(tau0, i, "tau0")?;
+        let g = at(self.data.g.as_slice(), i, "g")?;
+        let dg = at(self.data.dg.as_slice(), i, "dg")?;
+        let ddg = at(self.data.ddg.as_slice(), i, "ddg")?;
+        let qdd = at(self.qdd.as_slice(), i, "qdd")?;
+        let b = at(self.joints.b.as_slice(), i, "B")?;
+        let d_theta = at(self.joints.d_theta.as_slice(), i, "D_theta")?;
+        let phi = q - th;
+        // (28): τ_e(φ₀) = g(q) + τ_e(φ), warm-started from the previous φ₀.
+        let guess = if self.warm {
+            at(self.phi0.as_slice(), i, "phi0")?
+        } else {
+            phi
+        };
+        let (phi0, iterations) = solve_deformation(&**t, g + e.tau, guess)?;
+        let e0 = t.eval(phi0)?;
+        if e.sigma == 0.0 {
+            return Err(CtrlError::Singular {
+                what: "stiffness sigma(phi)",
+            });
+        }
+        if e0.sigma == 0.0 {
+            return Err(CtrlError::Singular {
+                what: "stiffness sigma(phi0)",
+            });
+        }
+        // (30): σ(φ₀)φ̇₀ = σ(φ)φ̇ + ġ.
+        let dphi = dq - dth;
+        let dphi0 = (e.sigma * dphi + dg) / e0.sigma;
+        let dtheta0 = dq - dphi0;
+        let alpha = e0.sigma / e.sigma;
+        let bs = b / e.sigma;
+        // (26), n-DoF form (module docs).
+        let tau_g = d_theta * dth - e.tau
+            + b * qdd * (e.sigma - e0.sigma) / e.sigma
+            + alpha * (e0.tau - d_theta * dtheta0)
+            + bs * (e.dsigma * dphi * dphi - e0.dsigma * dphi0 * dphi0)
+            + bs * ddg;
+        put(self.phi0.as_mut_slice(), i, phi0, "phi0")?;
+        put(self.dphi0.as_mut_slice(), i, dphi0, "dphi0")?;
+        put(self.alpha_g.as_mut_slice(), i, alpha, "alpha_g")?;
+        put(self.tau_g.as_mut_slice(), i, tau_g, "tau_g")?;
+        put(self.tau.as_mut_slice(), i, tau_g + alpha * t0, "tau")?;
+        if let Some(it) = self.iterations.get_mut(i) {
+            *it = iterations;
+        }
+        Ok(())
+    }
+
+    /// The scaling α_g = σ(φ₀)/σ(φ) of τ₀ in (26) (per joint), of the last call.
+    #[must_use]
+    pub fn alpha_g(&self) -> &DVector<f64> {
+        &self.alpha_g
+    }
+
+    /// τ_g of (26), τ = τ_g + α_g τ₀, of the last call.
+    #[must_use]
+    pub fn gravity_torque(&self) -> &DVector<f64> {
+        &self.tau_g
+    }
+
+    /// The gravity-free target deformations φ₀ of (28) of the last call
+    /// (θ₀ = q − φ₀).
+    #[must_use]
+    pub fn phi0(&self) -> &DVector<f64> {
+        &self.phi0
+    }
+
+    /// Their rates φ̇₀ of (30) of the last call (θ̇₀ = q̇ − φ̇₀).
+    #[must_use]
+    pub fn dphi0(&self) -> &DVector<f64> {
+        &self.dphi0
+    }
+
+    /// Newton iterations spent on (28) per joint in the last call (0 for closed forms).
+    #[must_use]
+    pub fn iterations(&self) -> &[usize] {
+        &self.iterations
+    }
+
+    /// q̈ of the last call (from the link equation (22)).
+    #[must_use]
+    pub fn link_acceleration(&self) -> &DVector<f64> {
+        &self.qdd
+    }
+
+    /// g(q) of the last call.
+    #[must_use]
+    pub fn gravity(&self) -> &DVector<f64> {
+        &self.data.g
+    }
+
+    /// ġ of the last call.
+    #[must_use]
+    pub fn gravity_rate(&self) -> &DVector<f64> {
+        &self.data.dg
+    }
+
+    /// g̈ of the last call.
+    #[must_use]
+    pub fn gravity_acceleration(&self) -> &DVector<f64> {
+        &self.data.ddg
+    }
+
+    /// The joint parameters.
+    #[must_use]
+    pub fn joints(&self) -> &NonlinearJoints {
+        &self.joints
+    }
+
+    /// The model.
+    #[must_use]
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+}
