@@ -47,9 +47,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         q: &[f64::NAN; 6],
         ..state
     };
-    println!(
-        "with a NaN in q: {}",
-        law.compute(&bad, &[0.0; 6]).unwrap_err()
-    );
+    match law.compute(&bad, &[0.0; 6]) {
+        Ok(tau) => println!("unexpected torque {tau}"),
+        Err(e) => println!("with a NaN in q: {e}"),
+    }
     Ok(())
 }

@@ -132,3 +132,78 @@ fn scenario_mcap_reads_back_with_the_design_channels() {
     assert_eq!(robot.t()[500], 0.5);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn cubic_cancel_link_motion_equals_twin() {
+    let s = assert_passes("cubic-cancel");
+    assert!(s.value < 1e-6, "{s}");
+}
+
+#[test]
+fn vsa_cubic_cancel_matches_link_and_stiffness() {
+    let s = assert_passes("vsa-cubic-cancel");
+    assert!(
+        s.value < 1e-6 && s.figure("max_stiffness_error").unwrap() < 1e-6,
+        "{s}"
+    );
+}
+
+#[test]
+fn vsa2_cancel_matches_link_and_stiffness() {
+    let s = assert_passes("vsa2-cancel");
+    assert!(
+        s.value < 1e-6 && s.figure("max_stiffness_error").unwrap() < 1e-6,
+        "{s}"
+    );
+}
+
+#[test]
+fn antagonistic_constant_stiffness_variants_match_link_and_output() {
+    let mut deviation = Vec::new();
+    for name in [
+        "antagonistic-cancel",
+        "antagonistic-cancel-one-motor",
+        "antagonistic-cancel-natural",
+    ] {
+        let s = assert_passes(name);
+        assert!(
+            s.value < 1e-6 && s.figure("max_output_error").unwrap() < 1e-6,
+            "{s}"
+        );
+        deviation.push(s.figure("max_motor_deviation").unwrap());
+    }
+    // Sect. 6.1: alpha = (-1, 1) gives the smallest deviation of the motors from the
+    // gravity-free case.
+    assert!(
+        deviation[2] < deviation[0] && deviation[2] < deviation[1],
+        "{deviation:?}"
+    );
+}
+
+#[test]
+fn vsa_fl_tracks_position_and_stiffness_with_both_models() {
+    let s = assert_passes("vsa-fl");
+    for f in [
+        "model1_q_error",
+        "model1_k_error",
+        "model2_q_error",
+        "model2_k_error",
+    ] {
+        assert!(s.figure(f).unwrap() < 1e-6, "{f}: {s}");
+    }
+}
+
+#[test]
+fn every_listed_scenario_runs() {
+    // Short runs of every name in the registry (the long checks are the tests above).
+    for info in scenarios::SCENARIOS {
+        let opts = RunOptions {
+            duration: Some(0.05),
+            ..RunOptions::default()
+        };
+        let mut sink = MemorySink::new();
+        let s = scenarios::run(info.name, &opts, &mut sink, &mut |_, _| Ok(())).unwrap();
+        assert!(s.value.is_finite(), "{s}");
+        assert!(sink.channel(Channel::Robot).len() >= 2, "{}", info.name);
+    }
+}

@@ -24,13 +24,13 @@ pub use mcap_sink::{
 };
 pub use plants::{
     AntagonisticMotors, AntagonisticPlant, ElasticPlant, MotorParams, NonlinearPlant,
-    SharedTransmission, without_gravity,
+    SharedTransmission, StiffnessModel, VariableStiffnessPlant, without_gravity,
 };
 pub use rk4::{
     ControlMode, Controller, FnController, Plant, ReferenceSignal, Rk4, RunStats, Sim, TwinSim,
     ZeroController,
 };
-pub use scenarios::{RunOptions, SCENARIOS, ScenarioInfo, Summary};
+pub use scenarios::{ElasticFeedback, RunOptions, SCENARIOS, ScenarioInfo, Summary};
 pub use sink::{
     Channel, ChannelLog, Field, MemorySink, Meta, NullSink, Record, Sample, SampleDims, SampleMut,
     Series, Sink, TeeSink,

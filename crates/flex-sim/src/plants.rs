@@ -429,3 +429,126 @@ impl Plant for AntagonisticPlant {
         Ok(())
     }
 }
+
+/// The stiffness dynamics of a [`VariableStiffnessPlant`]: k̈ᵢ = βᵢ + γᵢ uᵢ (002 slides,
+/// second-order stiffness model), evaluated with the controller's own trait so that plant
+/// and law share one definition. With [`flex_ctrl::DirectStiffness`] ((β, γ) = (0, 1)) the
+/// stiffness states are those of the dynamic extension τ̈_k = u_k of model 1 (k = τ_k).
+pub type StiffnessModel = Box<dyn flex_ctrl::StiffnessDynamics + Send>;
+
+/// Robots with variable joint stiffness (002 slides, "Dynamic Model of Robots with Variable
+/// Joint Stiffness"): M(q)q̈ + N(q, q̇) + K(q − θ) = 0, B θ̈ + K(θ − q) = τ, K = diag(k), with
+/// k̈ = β + γ u_k. State x = (q, θ, q̇, θ̇, k, k̇) (6n), input (τ, u_k) (2n); logged tau holds
+/// (τ, u_k) and stiffness holds k.
+pub struct VariableStiffnessPlant {
+    model: Model,
+    b: Vec<f64>,
+    stiffness: StiffnessModel,
+    data: Data,
+    link_torque: Vec<f64>,
+}
+
+impl std::fmt::Debug for VariableStiffnessPlant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VariableStiffnessPlant")
+            .field("model", &self.model.name())
+            .field("b", &self.b)
+            .finish()
+    }
+}
+
+impl VariableStiffnessPlant {
+    /// The plant of `model` with motor inertias `b` (> 0) and stiffness dynamics `stiffness`.
+    pub fn new(model: &Model, b: &[f64], stiffness: StiffnessModel) -> Result<Self> {
+        let n = model.nv();
+        check_len("B", b.len(), n)?;
+        if b.iter().any(|x| !x.is_finite() || *x <= 0.0) {
+            return Err(SimError::invalid_option(
+                "B",
+                "motor inertias must be finite and > 0",
+            ));
+        }
+        Ok(Self {
+            model: model.clone(),
+            b: b.to_vec(),
+            stiffness,
+            data: Data::new(model),
+            link_torque: vec![0.0; n],
+        })
+    }
+
+    fn nv(&self) -> usize {
+        self.model.nv()
+    }
+}
+
+impl Plant for VariableStiffnessPlant {
+    fn state_dim(&self) -> usize {
+        6 * self.nv()
+    }
+
+    fn input_dim(&self) -> usize {
+        2 * self.nv()
+    }
+
+    fn derivative(&mut self, _t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<()> {
+        let n = self.nv();
+        let (q, th, dq, dth, k, dk) = (
+            part(x, 0, n, "x")?,
+            part(x, 1, n, "x")?,
+            part(x, 2, n, "x")?,
+            part(x, 3, n, "x")?,
+            part(x, 4, n, "x")?,
+            part(x, 5, n, "x")?,
+        );
+        let (tau, uk) = (part(u, 0, n, "u")?, part(u, 1, n, "u")?);
+        for (i, lt) in self.link_torque.iter_mut().enumerate() {
+            let g = |v: &[f64]| v.get(i).copied().unwrap_or(0.0);
+            *lt = g(k) * (g(th) - g(q));
+        }
+        let qdd = forward_dynamics(&self.model, &mut self.data, q, dq, &self.link_torque)?;
+        copy(part_mut(dx, 0, n, "dx")?, dq);
+        copy(part_mut(dx, 1, n, "dx")?, dth);
+        copy(part_mut(dx, 2, n, "dx")?, qdd.as_slice());
+        for (i, a) in part_mut(dx, 3, n, "dx")?.iter_mut().enumerate() {
+            let g = |v: &[f64]| v.get(i).copied().unwrap_or(0.0);
+            *a = (g(tau) - g(k) * (g(th) - g(q))) / g(&self.b);
+        }
+        copy(part_mut(dx, 4, n, "dx")?, dk);
+        for (i, a) in part_mut(dx, 5, n, "dx")?.iter_mut().enumerate() {
+            let g = |v: &[f64]| v.get(i).copied().unwrap_or(0.0);
+            let sample = flex_ctrl::JointSample {
+                q: g(q),
+                dq: g(dq),
+                theta: g(th),
+                dtheta: g(dth),
+                k: g(k),
+                dk: g(dk),
+            };
+            let (beta, gamma) = self.stiffness.coefficients(i, &sample)?;
+            *a = beta + gamma * g(uk);
+        }
+        Ok(())
+    }
+
+    fn sample_dims(&self) -> SampleDims {
+        let n = self.nv();
+        SampleDims {
+            q: n,
+            theta: n,
+            tau: 2 * n,
+            stiffness: n,
+        }
+    }
+
+    fn observe(&mut self, _t: f64, x: &[f64], u: &[f64], out: SampleMut<'_>) -> Result<()> {
+        let n = self.nv();
+        copy(out.q, part(x, 0, n, "x")?);
+        copy(out.theta, part(x, 1, n, "x")?);
+        copy(out.dq, part(x, 2, n, "x")?);
+        copy(out.dtheta, part(x, 3, n, "x")?);
+        copy(out.tau, u);
+        copy(out.stiffness, part(x, 4, n, "x")?);
+        Ok(())
+    }
+}

@@ -17,6 +17,8 @@ use flex_dyn::{Data, Model, gravity, samples};
 
 use crate::error::{Result, SimError};
 use crate::plants::{ElasticPlant, without_gravity};
+
+mod flexible;
 use crate::rk4::{ControlMode, Controller, ReferenceSignal, Sim, TwinSim};
 use crate::sink::{Meta, SampleDims, SampleMut, Sink};
 
@@ -87,6 +89,36 @@ pub const SCENARIOS: &[ScenarioInfo] = &[
         "planar two-link elastic arm: feedback linearization, poles (s + 10)^4; error -> 0 exponentially",
         5.0,
     ),
+    info(
+        "cubic-cancel",
+        "nonlinear (cubic) flexible joint (Sect. 4.1): cancellation (26), input of Sect. 2.1; q == q0",
+        10.0,
+    ),
+    info(
+        "vsa-cubic-cancel",
+        "antagonistic VSA, cubic springs (Sect. 5.1), bang-bang inputs, pre-charge +-0.3 rad; q == q0, sigma_t == sigma_t0",
+        10.0,
+    ),
+    info(
+        "vsa2-cancel",
+        "VSA-II (Sect. 5.2, C = 1.5, K = 800), bang-bang inputs, pre-charge +-0.3 rad; q == q0, sigma_t == sigma_t0",
+        10.0,
+    ),
+    info(
+        "antagonistic-cancel",
+        "antagonistic joint, constant stiffness K1 = 100, K2 = 50 (Sect. 6.1), alpha = (0.5, 0.5); q == q0, y == y0",
+        10.0,
+    ),
+    info(
+        "antagonistic-cancel-one-motor",
+        "the same with alpha = (0, 2): the first motor alone cancels gravity (Fig. 14)",
+        10.0,
+    ),
+    info(
+        "antagonistic-cancel-natural",
+        "the same with alpha = (-1, 1): the natural dynamic sharing of gravity (Fig. 15)",
+        10.0,
+    ),
     ScenarioInfo {
         name: "panda-elastic-fl",
         description: "Panda arm (7 joints, K = 5000, B = 0.5): feedback linearization sampled at 1 kHz",
@@ -94,6 +126,11 @@ pub const SCENARIOS: &[ScenarioInfo] = &[
         dt: 1e-4,
         control_period: Some(1e-3),
     },
+    info(
+        "vsa-fl",
+        "two-link arm with variable joint stiffness (002 slides): FL tracking of q_d(t) and k_d(t), both stiffness models",
+        5.0,
+    ),
 ];
 
 /// The scenario called `name`.
@@ -192,6 +229,17 @@ pub fn run(
         "elastic-pd-quasistatic" => elastic_pd(&cfg, 100.0, Regulator::QuasiStatic, sink, progress),
         "elastic-fl" => elastic_fl(&cfg, sink, progress),
         "panda-elastic-fl" => panda_elastic_fl(&cfg, sink, progress),
+        "cubic-cancel" => flexible::cubic_cancel(&cfg, sink, progress),
+        "vsa-cubic-cancel" => flexible::vsa_cubic_cancel(&cfg, sink, progress),
+        "vsa2-cancel" => flexible::vsa2_cancel(&cfg, sink, progress),
+        "antagonistic-cancel" => flexible::antagonistic_cancel(&cfg, [0.5, 0.5], sink, progress),
+        "antagonistic-cancel-one-motor" => {
+            flexible::antagonistic_cancel(&cfg, [0.0, 2.0], sink, progress)
+        }
+        "antagonistic-cancel-natural" => {
+            flexible::antagonistic_cancel(&cfg, [-1.0, 1.0], sink, progress)
+        }
+        "vsa-fl" => flexible::vsa_fl(&cfg, sink, progress),
         other => Err(SimError::UnknownScenario {
             name: other.to_string(),
         }),
@@ -246,17 +294,28 @@ impl Config {
     }
 }
 
-/// A controller reading the elastic state (q, θ, q̇, θ̇) out of x.
-struct ElasticFeedback<F> {
+/// Adapter from a control law on the elastic state (q, θ, q̇, θ̇) to the [`Controller`]
+/// trait: it views the plant state x = (q, θ, q̇, θ̇) of an [`ElasticPlant`] or
+/// [`crate::plants::NonlinearPlant`] as an [`ElasticState`] and calls `law(t, &state, u)`.
+pub struct ElasticFeedback<F> {
     n: usize,
     law: F,
+}
+
+impl<F> std::fmt::Debug for ElasticFeedback<F> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ElasticFeedback")
+            .field("n", &self.n)
+            .finish()
+    }
 }
 
 impl<F> ElasticFeedback<F>
 where
     F: FnMut(f64, &ElasticState<'_>, &mut [f64]) -> Result<()>,
 {
-    fn new(n: usize, law: F) -> Self {
+    /// A controller of `n` joints from `law(t, state, u)`.
+    pub fn new(n: usize, law: F) -> Self {
         Self { n, law }
     }
 }
@@ -323,15 +382,15 @@ where
     }
 }
 
-/// Run a twin simulation, tracking max |q − q₀| over every step and calling `each` on every
-/// step with the robot's state.
+/// Run a twin simulation, tracking max |q − q₀| (first `n` state entries) over every step and
+/// calling `each(t, robot_state, twin_state)` on every step.
 fn run_twin<P1, C1, P2, C2>(
     cfg: &Config,
     ts: &mut TwinSim<P1, C1, P2, C2>,
     n: usize,
     sink: &mut dyn Sink,
     progress: Progress<'_>,
-    mut each: impl FnMut(f64, &[f64]),
+    mut each: impl FnMut(f64, &[f64], &[f64]),
 ) -> Result<(f64, u64, f64)>
 where
     P1: crate::rk4::Plant,
@@ -347,7 +406,7 @@ where
         for (a, b) in x.iter().zip(x0).take(n) {
             max_err = max_err.max((a - b).abs());
         }
-        each(s.t(), x);
+        each(s.t(), x, x0);
         k += 1;
         if k.is_multiple_of(500) {
             progress(s.t(), t_end)?;
@@ -411,7 +470,7 @@ fn elastic_cancel(
     )?;
     let mut ts = TwinSim::new(robot, twin)?;
     sink.begin(&meta(cfg, &model))?;
-    let (max_err, steps, t_end) = run_twin(cfg, &mut ts, 1, sink, progress, |_, _| {})?;
+    let (max_err, steps, t_end) = run_twin(cfg, &mut ts, 1, sink, progress, |_, _, _| {})?;
     let criterion = if link_gravity_only {
         ("max_link_error > 1e-3 rad (visible)", max_err > 1e-3)
     } else {
@@ -442,6 +501,9 @@ fn meta(cfg: &Config, model: &Model) -> Meta {
         .with_extra("mode", format!("{:?}", cfg.mode))
         .with_extra("duration", format!("{}", cfg.duration))
 }
+
+/// A regulation law on the elastic state, boxed (the `elastic-pd*` scenarios pick one).
+type Regulate = Box<dyn FnMut(&ElasticState<'_>, &mut [f64]) -> Result<()> + Send>;
 
 /// Which regulator the robot runs in an `elastic-pd*` scenario.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -496,37 +558,36 @@ fn elastic_pd(
     let q_d = [PI / 2.0];
     let gains = PdGains::uniform(1, 100.0, 80.0)?;
     let mut out = [0.0];
-    let mut regulator: Box<dyn FnMut(&ElasticState<'_>, &mut [f64]) -> Result<()> + Send> =
-        match which {
-            Regulator::Cancelling => {
-                let mut law = CancellingPd::new(&model, &drives, &gains, &q_d)?;
-                Box::new(move |s, u| {
-                    copy_out(u, law.compute(s)?.as_slice());
-                    Ok(())
-                })
-            }
-            Regulator::Constant => {
-                let mut law = PdConstantGravity::new(&model, &drives, &gains, &q_d)?;
-                Box::new(move |s, u| {
-                    copy_out(u, law.compute(s)?.as_slice());
-                    Ok(())
-                })
-            }
-            Regulator::Online => {
-                let mut law = PdOnlineGravity::new(&model, &drives, &gains, &q_d)?;
-                Box::new(move |s, u| {
-                    copy_out(u, law.compute(s)?.as_slice());
-                    Ok(())
-                })
-            }
-            Regulator::QuasiStatic => {
-                let mut law = PdQuasiStatic::new(&model, &drives, &gains, &q_d)?;
-                Box::new(move |s, u| {
-                    copy_out(u, law.compute(s)?.as_slice());
-                    Ok(())
-                })
-            }
-        };
+    let mut regulator: Regulate = match which {
+        Regulator::Cancelling => {
+            let mut law = CancellingPd::new(&model, &drives, &gains, &q_d)?;
+            Box::new(move |s, u| {
+                copy_out(u, law.compute(s)?.as_slice());
+                Ok(())
+            })
+        }
+        Regulator::Constant => {
+            let mut law = PdConstantGravity::new(&model, &drives, &gains, &q_d)?;
+            Box::new(move |s, u| {
+                copy_out(u, law.compute(s)?.as_slice());
+                Ok(())
+            })
+        }
+        Regulator::Online => {
+            let mut law = PdOnlineGravity::new(&model, &drives, &gains, &q_d)?;
+            Box::new(move |s, u| {
+                copy_out(u, law.compute(s)?.as_slice());
+                Ok(())
+            })
+        }
+        Regulator::QuasiStatic => {
+            let mut law = PdQuasiStatic::new(&model, &drives, &gains, &q_d)?;
+            Box::new(move |s, u| {
+                copy_out(u, law.compute(s)?.as_slice());
+                Ok(())
+            })
+        }
+    };
     let robot_ctrl = ElasticFeedback::new(1, move |_t, s: &ElasticState<'_>, u: &mut [f64]| {
         regulator(s, u)
     });
@@ -562,7 +623,7 @@ fn elastic_pd(
     sink.begin(&meta(cfg, &model))?;
     let mut fig = StepFigures::new(0.0, q_d[0]);
     let mut twin_fig = StepFigures::new(0.0, q_d[0]);
-    let (max_err, steps, t_end) = run_twin(cfg, &mut ts, 1, sink, progress, |t, x| {
+    let (max_err, steps, t_end) = run_twin(cfg, &mut ts, 1, sink, progress, |t, x, _| {
         fig.push(t, x.first().copied().unwrap_or(f64::NAN));
     })?;
     out[0] = ts.twin.state().first().copied().unwrap_or(f64::NAN);
@@ -654,6 +715,7 @@ impl SineReference {
 }
 
 /// Drive a tracking run: robot under `fl` along `reference`; returns the figures.
+#[allow(clippy::too_many_arguments)] // a private helper of two scenarios
 fn tracking_run(
     cfg: &Config,
     model: &Model,

@@ -1,0 +1,529 @@
+//! Scenarios of Sects. 4–6 of 000_daacad520e10b47d.txt (nonlinear flexibility, antagonistic
+//! VSA, antagonistic constant stiffness) and the variable-stiffness arm of the 002 slides.
+
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+use flex_ctrl::{
+    AntagonisticConstantCancellation, AntagonisticState, ConstantAntagonisticDrives, ConstantGain,
+    Cubic, DirectStiffness, ElasticState, Linear, NonlinearCancellation, NonlinearJoints,
+    StiffnessDynamics, Transmission, VariableStiffnessFl, VsGains, VsReference, VsState,
+    VsaCancellation, VsaII, VsaJoints,
+};
+use flex_dyn::{Data, gravity, samples};
+
+use super::{Config, ElasticFeedback, Progress, RefSignal, SineReference, Summary, copy_out, meta};
+use crate::error::{Result, SimError};
+use crate::plants::{
+    AntagonisticMotors, AntagonisticPlant, MotorParams, NonlinearPlant, SharedTransmission,
+    VariableStiffnessPlant, without_gravity,
+};
+use crate::rk4::{Controller, Sim, TwinSim};
+use crate::sink::{NullSink, Sink};
+
+/// Sect. 2.1 data shared by Sects. 4–6: B = 50, D_θ = 1, D_q = 0.1 [N·mm units].
+const B: f64 = 50.0;
+const D_THETA: f64 = 1.0;
+const D_Q: f64 = 0.1;
+
+pub(super) fn cubic_cancel(
+    cfg: &Config,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<Summary> {
+    let model = samples::single_link()?;
+    let free = without_gravity(&model)?;
+    let cubic = Cubic::new(100.0, 500.0)?;
+    let shared: SharedTransmission = Arc::new(cubic);
+    let joints = NonlinearJoints::uniform(1, cubic, B, D_Q, D_THETA)?;
+    let motors = MotorParams {
+        b: vec![B],
+        d_theta: vec![D_THETA],
+        d_q: vec![D_Q],
+    };
+    let tau0 = |t: f64| (0.1 * PI * t).sin();
+    let mut law = NonlinearCancellation::new(&model, &joints)?;
+    let robot_ctrl = ElasticFeedback::new(1, move |t, s: &ElasticState<'_>, u: &mut [f64]| {
+        copy_out(u, law.compute(s, &[tau0(t)])?.as_slice());
+        Ok(())
+    });
+    let twin_ctrl = ElasticFeedback::new(1, move |t, _s: &ElasticState<'_>, u: &mut [f64]| {
+        u.fill(tau0(t));
+        Ok(())
+    });
+    let x0 = [0.0; 4];
+    let robot = Sim::new(
+        NonlinearPlant::new(&model, vec![shared.clone()], motors.clone())?,
+        robot_ctrl,
+        &x0,
+        cfg.dt,
+        cfg.mode,
+    )?;
+    let twin = Sim::new(
+        NonlinearPlant::new(&free, vec![shared], motors)?,
+        twin_ctrl,
+        &x0,
+        cfg.dt,
+        cfg.mode,
+    )?;
+    let mut ts = TwinSim::new(robot, twin)?;
+    sink.begin(&meta(cfg, &model))?;
+    let (max_err, steps, t_end) = super::run_twin(cfg, &mut ts, 1, sink, progress, |_, _, _| {})?;
+    Ok(Summary {
+        scenario: cfg.name.to_string(),
+        check: "max_link_error",
+        value: max_err,
+        criterion: Some(("max_link_error < 1e-6 rad", max_err < 1e-6)),
+        figures: vec![],
+        steps,
+        t_end,
+    })
+}
+
+/// A controller on the antagonistic state x = (q, θ₁, θ₂, q̇, θ̇₁, θ̇₂) of an
+/// [`AntagonisticPlant`].
+struct AntagonisticFeedback<F> {
+    n: usize,
+    law: F,
+}
+
+impl<F> Controller for AntagonisticFeedback<F>
+where
+    F: FnMut(f64, &AntagonisticState<'_>, &mut [f64]) -> Result<()>,
+{
+    fn input_dim(&self) -> usize {
+        2 * self.n
+    }
+
+    fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
+        let n = self.n;
+        let get = |a: usize, b: usize| {
+            x.get(a..b).ok_or(SimError::DimensionMismatch {
+                what: "state",
+                expected: 6 * n,
+                got: x.len(),
+            })
+        };
+        let s = AntagonisticState {
+            q: get(0, n)?,
+            theta: get(n, 3 * n)?,
+            dq: get(3 * n, 4 * n)?,
+            dtheta: get(4 * n, 6 * n)?,
+        };
+        (self.law)(t, &s, u)
+    }
+}
+
+/// The bang-bang inputs of Sect. 5.1 around the pre-charge torque τ_p:
+/// τ₁₀ = τ_p + a(t) + b(t), τ₂₀ = −τ_p + a(t) − b(t), a = ±1 on [0, 5) s, b = ±1 on [5, 10) s.
+fn bang_bang(t: f64, tau_p: f64) -> [f64; 2] {
+    let a = if t < 2.5 {
+        1.0
+    } else if t < 5.0 {
+        -1.0
+    } else {
+        0.0
+    };
+    let b = if (5.0..7.5).contains(&t) {
+        1.0
+    } else if (7.5..10.0).contains(&t) {
+        -1.0
+    } else {
+        0.0
+    };
+    [tau_p + a + b, -tau_p + a - b]
+}
+
+/// Sects. 5.1/5.2: a single link driven by two antagonistic motors with transmission `t`,
+/// pre-charged to θ₁ = +θ_p, θ₂ = −θ_p at rest, under the bang-bang inputs; the law (39).
+pub(super) fn vsa_cancel<T: Transmission + Send + Sync + Copy + 'static>(
+    cfg: &Config,
+    t: T,
+    theta_p: f64,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<Summary> {
+    let model = samples::single_link()?;
+    let free = without_gravity(&model)?;
+    let shared: SharedTransmission = Arc::new(t);
+    let joints = VsaJoints::uniform(1, t, B, D_Q, D_THETA)?;
+    let motors = AntagonisticMotors {
+        b: [vec![B], vec![B]],
+        d_theta: [vec![D_THETA], vec![D_THETA]],
+        d_q: vec![D_Q],
+    };
+    // τ_p holds the pre-charge at rest: φ₁ = −θ_p, φ₂ = +θ_p, motor i needs −τ_e(φᵢ).
+    let tau_p = t.torque(theta_p)?;
+    let mut law = VsaCancellation::new(&model, &joints)?;
+    let robot_ctrl = AntagonisticFeedback {
+        n: 1,
+        law: move |time: f64, s: &AntagonisticState<'_>, u: &mut [f64]| {
+            let tau = law.compute(s, &bang_bang(time, tau_p))?;
+            copy_out(u, tau.as_slice());
+            Ok(())
+        },
+    };
+    let twin_ctrl = AntagonisticFeedback {
+        n: 1,
+        law: move |time: f64, _s: &AntagonisticState<'_>, u: &mut [f64]| {
+            copy_out(u, &bang_bang(time, tau_p));
+            Ok(())
+        },
+    };
+    let x0 = [0.0, theta_p, -theta_p, 0.0, 0.0, 0.0];
+    let plant = |m| {
+        AntagonisticPlant::new(
+            m,
+            [vec![shared.clone()], vec![shared.clone()]],
+            motors.clone(),
+        )
+    };
+    let robot = Sim::new(plant(&model)?, robot_ctrl, &x0, cfg.dt, cfg.mode)?;
+    let twin = Sim::new(plant(&free)?, twin_ctrl, &x0, cfg.dt, cfg.mode)?;
+    let mut ts = TwinSim::new(robot, twin)?;
+    sink.begin(&meta(cfg, &model))?;
+    let mut max_sigma = 0.0f64;
+    let mut sigma_err = Ok(());
+    let sigma = |x: &[f64]| -> Result<f64> {
+        let q = x.first().copied().unwrap_or(0.0);
+        let t1 = x.get(1).copied().unwrap_or(0.0);
+        let t2 = x.get(2).copied().unwrap_or(0.0);
+        Ok(t.stiffness(q - t1)? + t.stiffness(q - t2)?)
+    };
+    let (max_err, steps, t_end) =
+        super::run_twin(cfg, &mut ts, 1, sink, progress, |_, robot, twin| {
+            match (sigma(robot), sigma(twin)) {
+                (Ok(a), Ok(b)) => max_sigma = max_sigma.max((a - b).abs()),
+                (Err(e), _) | (_, Err(e)) => sigma_err = Err(e),
+            }
+        })?;
+    sigma_err?;
+    Ok(Summary {
+        scenario: cfg.name.to_string(),
+        check: "max_link_error",
+        value: max_err,
+        criterion: Some((
+            "max_link_error < 1e-6 rad and max_stiffness_error < 1e-6",
+            max_err < 1e-6 && max_sigma < 1e-6,
+        )),
+        figures: vec![("max_stiffness_error", max_sigma), ("precharge", theta_p)],
+        steps,
+        t_end,
+    })
+}
+
+pub(super) fn vsa_cubic_cancel(
+    cfg: &Config,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<Summary> {
+    vsa_cancel(
+        cfg,
+        Cubic::new(100.0, 500.0)?,
+        VSA_CUBIC_PRECHARGE,
+        sink,
+        progress,
+    )
+}
+
+/// Pre-charge of `vsa-cubic-cancel` [rad]. DESIGN §5 says ±0.1, but then σ_t ≈ 230 N·mm/rad
+/// and the two springs can hold at most 2τ_e(0.1) = 21 N·mm of gravity (|q| < 0.086 rad),
+/// which the gravity-free twin leaves at t ≈ 3.3 s: from there no (φ₁₀, φ₂₀) exists and the
+/// law reports Singular. ±0.3 (σ_t ≈ 470) keeps the run feasible for its 10 s.
+pub(super) const VSA_CUBIC_PRECHARGE: f64 = 0.3;
+
+pub(super) fn vsa2_cancel(
+    cfg: &Config,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<Summary> {
+    vsa_cancel(cfg, VsaII::new(800.0, 1.5)?, 0.3, sink, progress)
+}
+
+/// Sect. 6.1: K₁ = 100, K₂ = 50, τ₁₀ = τ₂₀ = sin 2πt, output y = α₁θ₁ + α₂θ₂, law (54–55).
+pub(super) fn antagonistic_cancel(
+    cfg: &Config,
+    alpha: [f64; 2],
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<Summary> {
+    let model = samples::single_link()?;
+    let free = without_gravity(&model)?;
+    let (k1, k2) = (100.0, 50.0);
+    let drives = ConstantAntagonisticDrives::two_motor_uniform(
+        1,
+        (k1, k2),
+        (B, B),
+        D_Q,
+        (D_THETA, D_THETA),
+    )?;
+    let mut law = AntagonisticConstantCancellation::new(&model, &drives, &alpha)?;
+    let tau0 = |t: f64| {
+        let s = (2.0 * PI * t).sin();
+        [s, s]
+    };
+    let robot_ctrl = AntagonisticFeedback {
+        n: 1,
+        law: move |t: f64, s: &AntagonisticState<'_>, u: &mut [f64]| {
+            copy_out(u, law.compute(s, &tau0(t))?.as_slice());
+            Ok(())
+        },
+    };
+    let twin_ctrl = AntagonisticFeedback {
+        n: 1,
+        law: move |t: f64, _s: &AntagonisticState<'_>, u: &mut [f64]| {
+            copy_out(u, &tau0(t));
+            Ok(())
+        },
+    };
+    let lin = |k: f64| -> Result<SharedTransmission> { Ok(Arc::new(Linear::new(k)?)) };
+    let motors = AntagonisticMotors {
+        b: [vec![B], vec![B]],
+        d_theta: [vec![D_THETA], vec![D_THETA]],
+        d_q: vec![D_Q],
+    };
+    let x0 = [0.0; 6];
+    let robot = Sim::new(
+        AntagonisticPlant::new(&model, [vec![lin(k1)?], vec![lin(k2)?]], motors.clone())?,
+        robot_ctrl,
+        &x0,
+        cfg.dt,
+        cfg.mode,
+    )?;
+    let twin = Sim::new(
+        AntagonisticPlant::new(&free, [vec![lin(k1)?], vec![lin(k2)?]], motors)?,
+        twin_ctrl,
+        &x0,
+        cfg.dt,
+        cfg.mode,
+    )?;
+    let mut ts = TwinSim::new(robot, twin)?;
+    sink.begin(&meta(cfg, &model).with_extra("alpha", format!("{alpha:?}")))?;
+    let y = |x: &[f64]| {
+        alpha[0] * x.get(1).copied().unwrap_or(0.0) + alpha[1] * x.get(2).copied().unwrap_or(0.0)
+    };
+    let mut max_y = 0.0f64;
+    let mut max_motor = 0.0f64;
+    let (max_err, steps, t_end) = super::run_twin(cfg, &mut ts, 1, sink, progress, |_, r, tw| {
+        max_y = max_y.max((y(r) - y(tw)).abs());
+        for i in 1..3 {
+            let d = r.get(i).copied().unwrap_or(0.0) - tw.get(i).copied().unwrap_or(0.0);
+            max_motor = max_motor.max(d.abs());
+        }
+    })?;
+    Ok(Summary {
+        scenario: cfg.name.to_string(),
+        check: "max_link_error",
+        value: max_err,
+        criterion: Some((
+            "max_link_error < 1e-6 rad and max_output_error < 1e-6 rad",
+            max_err < 1e-6 && max_y < 1e-6,
+        )),
+        figures: vec![
+            ("max_output_error", max_y),
+            ("max_motor_deviation", max_motor),
+        ],
+        steps,
+        t_end,
+    })
+}
+
+/// The stiffness reference of `vsa-fl`: k_d(t) = k₀ + a sin(ω t) per joint.
+fn stiffness_reference(t: f64, out: &mut [[f64; 2]; 3]) {
+    const K0: [f64; 2] = [60.0, 40.0];
+    const A: [f64; 2] = [20.0, 10.0];
+    const W: [f64; 2] = [1.0, 2.0];
+    let [k, dk, ddk] = out;
+    for ((((k, dk), ddk), (k0, a)), w) in k
+        .iter_mut()
+        .zip(dk.iter_mut())
+        .zip(ddk.iter_mut())
+        .zip(K0.iter().zip(A))
+        .zip(W)
+    {
+        let (s, c) = (w * t).sin_cos();
+        *k = k0 + a * s;
+        *dk = a * w * c;
+        *ddk = -a * w * w * s;
+    }
+}
+
+/// One `vsa-fl` run with stiffness model `model_kind`: returns (max |q − q_d| and
+/// max |k − k_d| over the last second, initial errors, steps).
+fn vsa_fl_run<S: StiffnessDynamics + Send + Clone + 'static>(
+    cfg: &Config,
+    stiffness: S,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<([f64; 2], [f64; 2], u64, f64)> {
+    let model = samples::planar_two_link();
+    let b = [0.05, 0.05];
+    let gains = VsGains::from_poles(2, 10.0, 10.0)?;
+    let mut law = VariableStiffnessFl::new(&model, &b, stiffness.clone(), &gains)?;
+    let reference = SineReference::new(
+        vec![0.5, 0.4],
+        vec![1.0, 1.5],
+        vec![0.0, 1.0],
+        vec![-0.5, 0.8],
+    );
+    let mut r_ctrl = reference.clone();
+    let mut kd = [[0.0; 2]; 3];
+    let robot_ctrl = VsFeedback {
+        n: 2,
+        law: move |t: f64, s: &VsState<'_>, u: &mut [f64]| {
+            r_ctrl.fill(t);
+            stiffness_reference(t, &mut kd);
+            let r = VsReference {
+                link: r_ctrl.reference(),
+                k: &kd[0],
+                dk: &kd[1],
+                ddk: &kd[2],
+            };
+            let cmd = law.compute(s, &r)?;
+            let (tau, uk) = u.split_at_mut(2);
+            copy_out(tau, cmd.tau.as_slice());
+            copy_out(uk, cmd.stiffness_input.as_slice());
+            Ok(())
+        },
+    };
+    // Start at rest 0.1 rad off the reference, springs statically loaded, k 10 % off k_d(0).
+    let mut r0 = reference.clone();
+    r0.fill(0.0);
+    let mut k0 = [[0.0; 2]; 3];
+    stiffness_reference(0.0, &mut k0);
+    let q0: Vec<f64> = r0.buf[0]
+        .iter()
+        .zip([0.1, -0.1])
+        .map(|(q, e)| q + e)
+        .collect();
+    let k_init = [k0[0][0] * 1.1, k0[0][1] * 0.9];
+    let g = gravity(&model, &mut Data::new(&model), &q0)?.clone();
+    let th0: Vec<f64> = q0
+        .iter()
+        .zip(g.iter())
+        .zip(k_init)
+        .map(|((q, g), k)| q + g / k)
+        .collect();
+    let x0 = [
+        q0.clone(),
+        th0,
+        vec![0.0; 2],
+        vec![0.0; 2],
+        k_init.to_vec(),
+        vec![0.0; 2],
+    ]
+    .concat();
+    let plant = VariableStiffnessPlant::new(&model, &b, Box::new(stiffness))?;
+    let mut r_log = reference.clone();
+    let mut sim =
+        Sim::new(plant, robot_ctrl, &x0, cfg.dt, cfg.mode)?.with_reference(Box::new(RefSignal {
+            n: 2,
+            f: move |t: f64, q: &mut [f64], dq: &mut [f64]| {
+                r_log.fill(t);
+                copy_out(q, &r_log.buf[0]);
+                copy_out(dq, &r_log.buf[1]);
+            },
+        }));
+    let mut r_err = reference;
+    let mut kd_err = [[0.0; 2]; 3];
+    let (mut last, mut initial) = ([0.0f64; 2], [0.0f64; 2]);
+    let mut k = 0u64;
+    let t_end = cfg.duration;
+    let stats = sim.run_with_hook(cfg.duration, cfg.log_every, sink, |s| {
+        let t = s.t();
+        r_err.fill(t);
+        stiffness_reference(t, &mut kd_err);
+        let x = s.state();
+        let max_diff = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+        };
+        let [q_d, ..] = &r_err.buf;
+        let [k_d, _, _] = &kd_err;
+        let eq = max_diff(x.get(0..2).unwrap_or(&[]), q_d);
+        let ek = max_diff(x.get(8..10).unwrap_or(&[]), k_d);
+        if k == 0 {
+            initial = [eq, ek];
+        }
+        if t >= t_end - 1.0 {
+            last = [last[0].max(eq), last[1].max(ek)];
+        }
+        k += 1;
+        if k.is_multiple_of(500) {
+            progress(t, t_end)?;
+        }
+        Ok(())
+    })?;
+    Ok((last, initial, stats.steps, stats.t_end))
+}
+
+/// A controller on the variable-stiffness state x = (q, θ, q̇, θ̇, k, k̇) of a
+/// [`VariableStiffnessPlant`].
+struct VsFeedback<F> {
+    n: usize,
+    law: F,
+}
+
+impl<F> Controller for VsFeedback<F>
+where
+    F: FnMut(f64, &VsState<'_>, &mut [f64]) -> Result<()>,
+{
+    fn input_dim(&self) -> usize {
+        2 * self.n
+    }
+
+    fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
+        let n = self.n;
+        let p = |k: usize| {
+            x.get(k * n..(k + 1) * n)
+                .ok_or(SimError::DimensionMismatch {
+                    what: "state",
+                    expected: 6 * n,
+                    got: x.len(),
+                })
+        };
+        let s = VsState {
+            q: p(0)?,
+            theta: p(1)?,
+            dq: p(2)?,
+            dtheta: p(3)?,
+            k: p(4)?,
+            dk: p(5)?,
+        };
+        (self.law)(t, &s, u)
+    }
+}
+
+/// The `vsa-fl` scenario: the planar two-link arm with variable joint stiffness (002 slides),
+/// B = 0.05 kg·m², tracking q_d(t) and k_d(t) = k₀ + a sin ωt by feedback linearization with
+/// poles (s + 10)⁴ and (s + 10)²: stiffness model 2 (k̈ = γ τ_k, γ = 1) logged, then model 1
+/// (k = τ_k with the dynamic extension) run beside it unlogged.
+pub(super) fn vsa_fl(cfg: &Config, sink: &mut dyn Sink, progress: Progress<'_>) -> Result<Summary> {
+    sink.begin(&meta(cfg, &samples::planar_two_link()))?;
+    let (m2_last, m2_init, steps, t_end) =
+        vsa_fl_run(cfg, ConstantGain::uniform(2, 1.0)?, sink, progress)?;
+    let mut null = NullSink::new();
+    let (m1_last, _, _, _) = vsa_fl_run(cfg, DirectStiffness, &mut null, &mut |_, _| Ok(()))?;
+    let worst = m2_last[0].max(m1_last[0]);
+    let worst_k = m2_last[1].max(m1_last[1]);
+    Ok(Summary {
+        scenario: cfg.name.to_string(),
+        check: "max_error_last_second",
+        value: worst,
+        criterion: Some((
+            "|q - q_d| < 1e-6 rad and |k - k_d| < 1e-6 over the last second, both models",
+            worst < 1e-6 && worst_k < 1e-6,
+        )),
+        figures: vec![
+            ("model2_q_error", m2_last[0]),
+            ("model2_k_error", m2_last[1]),
+            ("model1_q_error", m1_last[0]),
+            ("model1_k_error", m1_last[1]),
+            ("initial_q_error", m2_init[0]),
+            ("initial_k_error", m2_init[1]),
+        ],
+        steps,
+        t_end,
+    })
+}
