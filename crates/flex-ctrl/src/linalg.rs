@@ -85,7 +85,7 @@ mod tests {
             .map(|r| (0..3).map(|c| a[(r, c)] * x[c]).sum())
             .collect();
         let mut m = a.clone();
-        lu_solve_in_place(&mut m, &mut b, "A").unwrap();
+        assert!(lu_solve_in_place(&mut m, &mut b, "A").is_ok());
         for (u, v) in b.iter().zip(x) {
             assert!((u - v).abs() < 1e-14);
         }

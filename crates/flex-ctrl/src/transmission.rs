@@ -27,10 +27,11 @@
 //!     }
 //! }
 //! let t = Sinh { k: 100.0, phi_s: 0.2 };
-//! let e = t.eval(0.0).unwrap();
+//! let e = t.eval(0.0)?;
 //! assert!((e.sigma - 100.0).abs() < 1e-12); // σ(0) = K, obtained automatically
-//! let (phi0, _iterations) = solve_deformation(&t, 15.0, 0.0).unwrap(); // eq. (28)
-//! assert!((t.torque(phi0).unwrap() - 15.0).abs() < 1e-12);
+//! let (phi0, _iterations) = solve_deformation(&t, 15.0, 0.0)?; // eq. (28)
+//! assert!((t.torque(phi0)? - 15.0).abs() < 1e-12);
+//! # Ok::<(), flex_ctrl::CtrlError>(())
 //! ```
 
 use crate::error::{CtrlError, Result};

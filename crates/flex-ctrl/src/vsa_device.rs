@@ -69,10 +69,11 @@ pub fn motor_torques(tau: f64, tau_k: f64) -> (f64, f64) {
 ///     fn g<T: Real>(&self, delta: T) -> T { delta }
 ///     fn h<T: Real>(&self, _delta: T, s: T) -> T { s * s }
 /// }
-/// let e = Toy.eval(0.1, 0.0, 0.0).unwrap();
+/// let e = Toy.eval(0.1, 0.0, 0.0)?;
 /// assert!((e.torque - 0.1).abs() < 1e-15);    // F(s) g(q − p)
 /// assert!((e.stiffness - 1.0).abs() < 1e-15); // F(s) g′(q − p)
 /// assert!((e.df - 1.0).abs() < 1e-15);        // f′(s), obtained automatically
+/// # Ok::<(), flex_ctrl::CtrlError>(())
 /// ```
 pub trait DeviceFunctions {
     /// Name of the device (for error messages).

@@ -253,10 +253,10 @@ pub(crate) fn validate_inertia(link: &str, inertia: &Inertia) -> Result<()> {
 /// use nalgebra::{Matrix3, Vector3};
 /// let mut b = ModelBuilder::new("pendulum");
 /// let body = Inertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::identity() * 1e-3);
-/// b.add_joint(0, "hinge", JointKind::revolute([0.0, 0.0, 1.0]).unwrap(), Se3::IDENTITY, body)
-///     .unwrap();
-/// let model = b.build().unwrap();
+/// b.add_joint(0, "hinge", JointKind::revolute([0.0, 0.0, 1.0])?, Se3::IDENTITY, body)?;
+/// let model = b.build()?;
 /// assert_eq!(model.nv(), 1);
+/// # Ok::<(), flex_dyn::DynError>(())
 /// ```
 #[derive(Debug, Clone)]
 pub struct ModelBuilder {
