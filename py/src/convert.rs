@@ -11,7 +11,7 @@ use nalgebra::DMatrix;
 use numpy::ndarray::Array2;
 use numpy::{
     AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyArrayMethods,
-    PyUntypedArrayMethods,
+    PyUntypedArray, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -86,6 +86,56 @@ fn any_vector(obj: &Bound<'_, PyAny>, what: &str, n: usize) -> PyResult<Vec<f64>
     })?;
     check_shape(what, array.shape(), n)?;
     Ok(array.as_array().iter().copied().collect())
+}
+
+/// A scalar given as a Python number, a NumPy scalar or a 0-d array; `None` for anything else
+/// (lists, tuples and arrays of one or more dimensions are not scalars).
+pub(crate) fn scalar(obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    if let Ok(array) = obj.cast::<PyUntypedArray>() {
+        if array.ndim() != 0 {
+            return Ok(None);
+        }
+        return obj.call_method0("item")?.extract::<f64>().map(Some);
+    }
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        return Ok(None);
+    }
+    Ok(obj.extract::<f64>().ok())
+}
+
+/// A parameter given either as a scalar (the same value for all `n` entries) or as an
+/// array-like of shape `(n,)`; finite values only.
+pub(crate) fn scalar_or_vector(obj: &Bound<'_, PyAny>, what: &str, n: usize) -> PyResult<Vec<f64>> {
+    match scalar(obj)? {
+        Some(x) => {
+            check_finite(what, &[x])?;
+            Ok(vec![x; n])
+        }
+        None => vector(obj, what, n),
+    }
+}
+
+/// A 1-D array-like of any length (finite values), e.g. per-joint parameters whose count
+/// defines the number of joints.
+pub(crate) fn vector_any_len(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
+    let array: PyArrayLikeDyn<'_, f64, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
+        let py = obj.py();
+        let message = format!("{what}: cannot convert to a 1-D float64 array: {e}");
+        if e.is_instance_of::<PyTypeError>(py) {
+            PyTypeError::new_err(message)
+        } else {
+            PyValueError::new_err(message)
+        }
+    })?;
+    if array.ndim() != 1 {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected a 1-D array, got shape {}",
+            shape_text(array.shape())
+        )));
+    }
+    let v: Vec<f64> = array.as_array().iter().copied().collect();
+    check_finite(what, &v)?;
+    Ok(v)
 }
 
 /// The vector of the fixed size `N` (e.g. a gravity vector of 3).

@@ -55,7 +55,6 @@ impl PyModel {
     }
 
     /// The wrapped Rust model (for the controller and simulator bindings).
-    #[allow(dead_code, reason = "used by the controller and simulator bindings")]
     pub(crate) fn model(&self) -> &Arc<Model> {
         &self.model
     }

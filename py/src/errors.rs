@@ -13,14 +13,25 @@
 //!
 //! The message of every exception is the `Display` text of the Rust error.
 //!
-//! Each crate's error enum implements [`Classify`]; [`to_py_err`] turns any of them into a
-//! `PyErr`. Adding `flex_ctrl::CtrlError` or `flex_sim::SimError` is one `impl Classify` with
-//! one match (the `Dyn(e)` variant forwarding to `e.class()`), see the commented template at
-//! the end of this file.
+//! Each crate's error enum (`DynError`, `CtrlError`, `SimError`) implements [`Classify`];
+//! [`to_py_err`] turns any of them into a `PyErr`. The wrapping variants (`CtrlError::Dyn`,
+//! `SimError::Ctrl`, `SimError::Dyn`) forward to the wrapped error's class.
+//!
+//! | Rust variant | Python class |
+//! | --- | --- |
+//! | `DimensionMismatch`, `DynError::NonFinite`, `CtrlError::NonFinite`, `CtrlError::InvalidParameter`, `SimError::InvalidOption`, `SimError::UnknownScenario` | `ValueError` |
+//! | `Singular` | `SingularError` |
+//! | `NoConvergence` | `NoConvergenceError` |
+//! | `OutOfDomain` | `OutOfDomainError` |
+//! | `DynError::{UrdfParse, InvalidTree, InvalidInertia, InvalidModel, UnsupportedJoint}` | `ModelError` |
+//! | `SimError::NonFinite` (a diverging run), `SimError::Mcap` (malformed file), `SimError::Interrupted` | `FlexError` |
+//! | `DynError::Io`, `SimError::Io` | `OSError` (subclass by `io::ErrorKind` where known) |
 
 use std::fmt::Display;
 
+use flex_ctrl::CtrlError;
 use flex_dyn::DynError;
+use flex_sim::SimError;
 use pyo3::create_exception;
 use pyo3::exceptions::{
     PyFileNotFoundError, PyIsADirectoryError, PyOSError, PyPermissionError, PyRuntimeError,
@@ -86,10 +97,6 @@ pub(crate) fn model_error_type(py: Python<'_>) -> PyResult<&Bound<'_, PyType>> {
 
 /// The Python exception class a Rust error maps to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[allow(
-    dead_code,
-    reason = "NoConvergence, OutOfDomain and Flex are produced by the flex-ctrl/flex-sim errors"
-)]
 pub(crate) enum Class {
     /// Plain `ValueError`: wrong size, non-finite input, bad parameter.
     Value,
@@ -164,19 +171,23 @@ impl<T, E: Classify> OrRaise<T> for Result<T, E> {
 /// Read a text file; failures become `FileNotFoundError`, `PermissionError`,
 /// `IsADirectoryError` or `OSError` carrying the message of [`DynError::Io`].
 pub(crate) fn read_file(path: &std::path::Path) -> PyResult<String> {
-    std::fs::read_to_string(path).map_err(|e| {
-        let message = DynError::Io {
-            path: path.display().to_string(),
-            reason: e.to_string(),
-        }
-        .to_string();
-        match e.kind() {
-            std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(message),
-            std::io::ErrorKind::PermissionDenied => PyPermissionError::new_err(message),
-            std::io::ErrorKind::IsADirectory => PyIsADirectoryError::new_err(message),
-            _ => PyOSError::new_err(message),
-        }
-    })
+    std::fs::read_to_string(path).map_err(|e| io_error(path, &e))
+}
+
+/// The Python exception of a failed file access: `FileNotFoundError`, `PermissionError`,
+/// `IsADirectoryError` or `OSError` by `io::ErrorKind`, with the message of [`DynError::Io`].
+pub(crate) fn io_error(path: &std::path::Path, e: &std::io::Error) -> PyErr {
+    let message = DynError::Io {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    }
+    .to_string();
+    match e.kind() {
+        std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(message),
+        std::io::ErrorKind::PermissionDenied => PyPermissionError::new_err(message),
+        std::io::ErrorKind::IsADirectory => PyIsADirectoryError::new_err(message),
+        _ => PyOSError::new_err(message),
+    }
 }
 
 /// Add the exception classes to the module.
@@ -190,19 +201,33 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-// Template for the other crates (add `flex_ctrl`/`flex_sim` uses above):
-//
-// impl Classify for flex_ctrl::CtrlError {
-//     fn class(&self) -> Class {
-//         use flex_ctrl::CtrlError as E;
-//         match self {
-//             E::DimensionMismatch { .. } | E::NonFinite { .. } | E::InvalidParameter { .. } => {
-//                 Class::Value
-//             }
-//             E::Singular { .. } => Class::Singular,
-//             E::NoConvergence { .. } => Class::NoConvergence,
-//             E::OutOfDomain { .. } => Class::OutOfDomain,
-//             E::Dyn(e) => e.class(),
-//         }
-//     }
-// }
+impl Classify for CtrlError {
+    fn class(&self) -> Class {
+        match self {
+            CtrlError::DimensionMismatch { .. }
+            | CtrlError::NonFinite { .. }
+            | CtrlError::InvalidParameter { .. } => Class::Value,
+            CtrlError::Singular { .. } => Class::Singular,
+            CtrlError::NoConvergence { .. } => Class::NoConvergence,
+            CtrlError::OutOfDomain { .. } => Class::OutOfDomain,
+            CtrlError::Dyn(e) => e.class(),
+        }
+    }
+}
+
+impl Classify for SimError {
+    fn class(&self) -> Class {
+        match self {
+            SimError::DimensionMismatch { .. }
+            | SimError::InvalidOption { .. }
+            | SimError::UnknownScenario { .. } => Class::Value,
+            // A simulation that diverges (non-finite state) is a numerical failure, not bad input.
+            SimError::NonFinite { .. } | SimError::Mcap { .. } | SimError::Interrupted { .. } => {
+                Class::Flex
+            }
+            SimError::Io { .. } => Class::Os,
+            SimError::Ctrl(e) => e.class(),
+            SimError::Dyn(e) => e.class(),
+        }
+    }
+}

@@ -7,14 +7,19 @@
 //! - [`errors`]: the exception hierarchy and the mapping from the crates' error enums;
 //! - [`convert`]: argument conversion (array-likes → checked `Vec<f64>`) and result arrays;
 //! - [`dynamics`]: `Model` (flex-dyn);
-//! - later `controllers` (flex-ctrl) and `sim` (flex-sim), registered the same way.
+//! - [`transmissions`]: `Linear`, `Cubic`, `VsaII` and the deformation solvers (flex-ctrl);
+//! - [`controllers`]: `ElasticDrives` and the controller classes (flex-ctrl);
+//! - [`sim`]: `simulate`, `scenarios`, `read_mcap` (flex-sim).
 #![allow(missing_docs)]
 
 use pyo3::prelude::*;
 
+mod controllers;
 mod convert;
 mod dynamics;
 mod errors;
+mod sim;
+mod transmissions;
 
 /// The compiled module; the public names are re-exported by the `flexjoint` package.
 #[pymodule]
@@ -22,5 +27,8 @@ fn _flexjoint(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     dynamics::register(m)?;
+    transmissions::register(m)?;
+    controllers::register(m)?;
+    sim::register(m)?;
     Ok(())
 }

@@ -1,27 +1,89 @@
 """flexjoint: real-time control of robots with elastic and variable-stiffness joints.
 
 The compiled core lives in the private module ``flexjoint._flexjoint``; this package
-re-exports its public names explicitly (see ``__all__``).
+re-exports its public names explicitly (see ``__all__``). Plotting lives in
+``flexjoint.plot`` (needs matplotlib; imported only when used).
 
 >>> import flexjoint as fj
 >>> m = fj.Model.ur5()
 >>> m.rnea([0.0] * 6, [0.0] * 6, [0.0] * 6).shape
 (6,)
+>>> round(fj.Cubic(100.0, 500.0).stiffness(0.1), 6)
+115.0
 """
 
+from typing import TYPE_CHECKING
+
 from ._flexjoint import (
+    AntagonisticConstantCancellation,
+    AntagonisticNewton,
+    CancellingPd,
+    Cubic,
+    ElasticDrives,
+    FeedbackLinearization,
+    Feedforward,
     FlexError,
+    GravityCancellation,
+    Linear,
+    LinearTracking,
     Model,
     ModelError,
+    MotorPd,
     NoConvergenceError,
+    NonlinearCancellation,
     OutOfDomainError,
+    PdConstantGravity,
+    PdOnlineGravity,
+    PdQuasiStatic,
     SingularError,
+    VariableStiffnessFl,
+    VsaCancellation,
+    VsaII,
+    VsFeedforward,
     __version__,
+    antagonistic_rates,
+    read_mcap,
+    scenario_info,
+    scenarios,
+    simulate,
+    solve_antagonistic,
+    solve_antagonistic_full,
+    solve_deformation,
 )
 
 __all__ = [
     # dynamics
     "Model",
+    # transmissions and solvers
+    "Linear",
+    "Cubic",
+    "VsaII",
+    "solve_antagonistic",
+    "solve_antagonistic_full",
+    "solve_deformation",
+    "antagonistic_rates",
+    "AntagonisticNewton",
+    # controllers
+    "ElasticDrives",
+    "GravityCancellation",
+    "CancellingPd",
+    "MotorPd",
+    "PdConstantGravity",
+    "PdOnlineGravity",
+    "PdQuasiStatic",
+    "FeedbackLinearization",
+    "Feedforward",
+    "LinearTracking",
+    "NonlinearCancellation",
+    "VsaCancellation",
+    "AntagonisticConstantCancellation",
+    "VariableStiffnessFl",
+    "VsFeedforward",
+    # simulator
+    "simulate",
+    "scenarios",
+    "scenario_info",
+    "read_mcap",
     # errors
     "FlexError",
     "ModelError",
@@ -31,3 +93,18 @@ __all__ = [
     # metadata
     "__version__",
 ]
+
+if TYPE_CHECKING:
+    from . import plot as plot
+else:
+
+    def __getattr__(name: str) -> object:
+        # `fj.plot` without `import flexjoint.plot`: import the submodule on first use, so
+        # that `import flexjoint` never imports matplotlib (and `python -m flexjoint.plot`
+        # does not find the module imported before it runs). Hidden from type checkers,
+        # which would otherwise accept any attribute of the package.
+        if name == "plot":
+            import importlib
+
+            return importlib.import_module(".plot", __name__)
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -8,7 +8,7 @@ URDF robots, N·mm for ``Model.single_link``).
 """
 
 from os import PathLike
-from typing import TypeAlias, final
+from typing import Any, TypeAlias, final, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +21,33 @@ __all__ = [
     "OutOfDomainError",
     "ModelError",
     "Model",
+    "Linear",
+    "Cubic",
+    "VsaII",
+    "solve_antagonistic",
+    "solve_antagonistic_full",
+    "solve_deformation",
+    "antagonistic_rates",
+    "AntagonisticNewton",
+    "ElasticDrives",
+    "GravityCancellation",
+    "CancellingPd",
+    "MotorPd",
+    "PdConstantGravity",
+    "PdOnlineGravity",
+    "PdQuasiStatic",
+    "FeedbackLinearization",
+    "Feedforward",
+    "LinearTracking",
+    "NonlinearCancellation",
+    "VsaCancellation",
+    "AntagonisticConstantCancellation",
+    "VariableStiffnessFl",
+    "VsFeedforward",
+    "simulate",
+    "scenarios",
+    "scenario_info",
+    "read_mcap",
 ]
 
 __version__: str
@@ -29,6 +56,14 @@ _Vector: TypeAlias = npt.NDArray[np.float64]
 """A float64 array of shape (n,)."""
 _Matrix: TypeAlias = npt.NDArray[np.float64]
 """A float64 array of shape (rows, cols), C order."""
+_Array: TypeAlias = npt.NDArray[np.float64]
+"""A float64 array of any shape (element-wise results)."""
+_Param: TypeAlias = float | npt.ArrayLike
+"""A scalar (the same value on every joint/motor) or an array-like of shape (n,)."""
+_Transmission: TypeAlias = Linear | Cubic | VsaII
+"""Any of the three transmission characteristics."""
+_Result: TypeAlias = dict[str, Any]
+"""The dict returned by ``simulate`` and ``read_mcap`` (keys in ``simulate``'s docs)."""
 
 # ----- errors -------------------------------------------------------------------------------
 
@@ -245,3 +280,828 @@ class Model:
         The transform maps frame coordinates to world (root link) coordinates; the frame of a
         link moved by a joint is that joint's frame.
         """
+
+# ----- transmissions ------------------------------------------------------------------------
+#
+# ``torque``, ``stiffness`` and ``eval`` accept a scalar phi (float results) or any array-like
+# (float64 arrays of the same shape, evaluated element-wise). NaN/inf → ``ValueError``; phi
+# outside ``domain`` → ``OutOfDomainError``. Conventions (DESIGN §2.5): phi = q - theta, the
+# link receives +tau_e(phi), the motor -tau_e(phi), sigma = d tau_e / d phi.
+
+@final
+class Linear:
+    """Linear elasticity tau_e = K phi, sigma = K (Sect. 2 of 000_daacad520e10b47d.txt).
+
+    ``k`` must be finite and > 0 (else ``ValueError``). Immutable, hashable.
+    """
+
+    def __new__(cls, k: float) -> Linear: ...
+    @property
+    def k(self) -> float:
+        """The stiffness K."""
+    @property
+    def domain(self) -> tuple[float, float]:
+        """The open interval (lo, hi) of admissible deformations: (-inf, inf)."""
+    @property
+    def name(self) -> str:
+        """Name of the characteristic."""
+    @overload
+    def torque(self, phi: float) -> float: ...
+    @overload
+    def torque(self, phi: npt.ArrayLike) -> _Array: ...
+    @overload
+    def stiffness(self, phi: float) -> float: ...
+    @overload
+    def stiffness(self, phi: npt.ArrayLike) -> _Array: ...
+    @overload
+    def eval(self, phi: float) -> tuple[float, float, float, float]: ...
+    @overload
+    def eval(self, phi: npt.ArrayLike) -> tuple[_Array, _Array, _Array, _Array]: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+    def __copy__(self) -> Linear: ...
+    def __deepcopy__(self, memo: object, /) -> Linear: ...
+
+@final
+class Cubic:
+    """Cubic flexibility tau_e = K phi + Kc phi³, sigma = K + 3 Kc phi² (eq. (29)).
+
+    ``k`` and ``kc`` must be finite and > 0 (else ``ValueError``; for Kc = 0 use ``Linear``).
+    """
+
+    def __new__(cls, k: float, kc: float) -> Cubic: ...
+    @property
+    def k(self) -> float:
+        """The linear coefficient K."""
+    @property
+    def kc(self) -> float:
+        """The cubic coefficient Kc."""
+    @property
+    def domain(self) -> tuple[float, float]:
+        """The open interval (lo, hi) of admissible deformations: (-inf, inf)."""
+    @property
+    def name(self) -> str:
+        """Name of the characteristic."""
+    @overload
+    def torque(self, phi: float) -> float: ...
+    @overload
+    def torque(self, phi: npt.ArrayLike) -> _Array: ...
+    @overload
+    def stiffness(self, phi: float) -> float: ...
+    @overload
+    def stiffness(self, phi: npt.ArrayLike) -> _Array: ...
+    @overload
+    def eval(self, phi: float) -> tuple[float, float, float, float]: ...
+    @overload
+    def eval(self, phi: npt.ArrayLike) -> tuple[_Array, _Array, _Array, _Array]: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+    def __copy__(self) -> Cubic: ...
+    def __deepcopy__(self, memo: object, /) -> Cubic: ...
+
+@final
+class VsaII:
+    """The VSA-II characteristic tau_e = 2 K beta beta' (Sect. 5.2 of the paper).
+
+    beta(phi) = asin(C sin(phi/2)) - phi/2; ``k`` > 0, ``c`` > 1 (else ``ValueError``). The
+    domain is |phi| < ``phi_max`` = 2 asin(1/C); outside it → ``OutOfDomainError``.
+    """
+
+    def __new__(cls, k: float, c: float) -> VsaII: ...
+    @property
+    def k(self) -> float:
+        """The spring stiffness K."""
+    @property
+    def c(self) -> float:
+        """The geometric parameter C (> 1)."""
+    @property
+    def phi_max(self) -> float:
+        """Half-width 2 asin(1/C) of the domain |phi| < phi_max."""
+    @property
+    def domain(self) -> tuple[float, float]:
+        """The open interval (-phi_max, phi_max) of admissible deformations."""
+    @property
+    def name(self) -> str:
+        """Name of the characteristic."""
+    @overload
+    def torque(self, phi: float) -> float: ...
+    @overload
+    def torque(self, phi: npt.ArrayLike) -> _Array: ...
+    @overload
+    def stiffness(self, phi: float) -> float: ...
+    @overload
+    def stiffness(self, phi: npt.ArrayLike) -> _Array: ...
+    @overload
+    def eval(self, phi: float) -> tuple[float, float, float, float]: ...
+    @overload
+    def eval(self, phi: npt.ArrayLike) -> tuple[_Array, _Array, _Array, _Array]: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+    def __copy__(self) -> VsaII: ...
+    def __deepcopy__(self, memo: object, /) -> VsaII: ...
+
+def solve_antagonistic(
+    t: _Transmission, a1: float, sigma_t: float, guess: npt.ArrayLike
+) -> tuple[float, float]:
+    """``(phi10, phi20)`` solving system (40) by Newton's method from ``guess`` (2 values).
+
+    tau_e(phi10) + tau_e(phi20) = a1, sigma(phi10) + sigma(phi20) = sigma_t. The solution on
+    the branch of the guess is returned (the swapped pair solves (40) too). Raises
+    ``SingularError`` when the matrix A is singular (e.g. a symmetric guess phi1 = phi2,
+    i.e. theta1 = theta2), ``NoConvergenceError`` if Newton fails (e.g. no solution: for the
+    cubic sigma_t < 2K), ``OutOfDomainError`` for a VSA-II guess outside the domain,
+    ``ValueError`` for NaN/inf, ``TypeError`` if ``t`` is not a transmission.
+    """
+
+def solve_antagonistic_full(
+    t: _Transmission, a1: float, sigma_t: float, guess: npt.ArrayLike
+) -> tuple[float, float, int, float]:
+    """As ``solve_antagonistic``: ``(phi10, phi20, iterations, residual)``."""
+
+def solve_deformation(t: _Transmission, a: float, guess: float = 0.0) -> float:
+    """phi0 solving tau_e(phi0) = a (eq. (28)).
+
+    Closed form for ``Linear`` and ``Cubic`` (the real root after eq. (29)), safeguarded
+    Newton from ``guess`` otherwise. ``NoConvergenceError`` if ``a`` is outside the range of
+    tau_e.
+    """
+
+def antagonistic_rates(
+    t: _Transmission, phi10: float, phi20: float, a1_dot: float, sigma_t_dot: float
+) -> tuple[float, float]:
+    """``(dphi10, dphi20)`` = A(phi10, phi20)⁻¹ (a1_dot, sigma_t_dot) (formula after eq. (43)).
+
+    ``SingularError`` when A is singular (phi10 = phi20).
+    """
+
+@final
+class AntagonisticNewton:
+    """The warm-started Newton solver of system (40) for one joint.
+
+    The text's "local numerical search around the previous solution": each ``solve`` starts
+    from the previous solution (with ``extrapolate``, from the linear predictor of the last
+    two); the first call (or the first after ``reset``) solves from ``measured`` = (phi1,
+    phi2) and keeps the branch with the order of the measured deformations.
+    """
+
+    def __new__(
+        cls, max_iterations: int = 50, tolerance: float = 1e-15, extrapolate: bool = True
+    ) -> AntagonisticNewton: ...
+    def solve(
+        self, t: _Transmission, a1: float, sigma_t: float, measured: npt.ArrayLike
+    ) -> tuple[float, float]:
+        """``(phi10, phi20)`` for the right-hand sides; errors as ``solve_antagonistic``."""
+    def reset(self) -> None:
+        """Forget the previous solutions (the next call chooses the branch again)."""
+    @property
+    def previous(self) -> tuple[float, float] | None:
+        """The previous solution (phi10, phi20), or None."""
+    @property
+    def last_iterations(self) -> int:
+        """Newton iterations of the last successful solve (failed starts included)."""
+    @property
+    def last_residual(self) -> float:
+        """Residual of (40) at the last successful solve."""
+    @property
+    def solves(self) -> int:
+        """Number of successful solves."""
+    @property
+    def mean_iterations(self) -> float:
+        """Mean Newton iterations per successful solve (0 before the first)."""
+
+# ----- controllers --------------------------------------------------------------------------
+#
+# Built once, called many times; an object may be shared between threads (calls are
+# serialized by an internal lock). State arguments are always (q, theta, dq, dtheta), each of
+# shape (nv,) (antagonistic motors: (m*nv,), all first motors then all second motors). Gains
+# and per-joint parameters accept a scalar or an (nv,) array. Shapes/NaN → ``ValueError``
+# naming the argument; bad parameters → ``ValueError``; numerical failures → ``FlexError``
+# subclasses. Results are new float64 arrays. q^(k) is the k-th time derivative.
+
+@final
+class ElasticDrives:
+    """Per-joint drive parameters of model (1-2): B, K, D_q, D_theta (all diagonal).
+
+    Each argument is a scalar or a 1-D array; scalars are repeated to the length of the array
+    arguments (all scalars: one joint). ``d_q``, ``d_theta`` default to 0. B > 0, K > 0,
+    D >= 0, all finite (else ``ValueError``).
+    """
+
+    def __new__(
+        cls,
+        b: _Param,
+        k: _Param,
+        d_q: _Param | None = None,
+        d_theta: _Param | None = None,
+    ) -> ElasticDrives: ...
+    @staticmethod
+    def uniform(
+        n: int, b: float, k: float, d_q: float = 0.0, d_theta: float = 0.0
+    ) -> ElasticDrives:
+        """The same drive on each of ``n`` joints."""
+    @staticmethod
+    def from_toml(path: str | PathLike[str], model: Model) -> ElasticDrives:
+        """Drives for ``model`` from a TOML file.
+
+        Format: a ``[default]`` table and ``[joints.NAME]`` overrides with keys
+        ``motor_inertia``, ``stiffness``, ``link_damping``, ``motor_damping``. Unknown keys or
+        joint names → ``ValueError``; an unreadable file → ``OSError``.
+        """
+    @staticmethod
+    def from_toml_string(text: str, model: Model) -> ElasticDrives:
+        """Drives for ``model`` from TOML text (see ``from_toml``)."""
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def __len__(self) -> int: ...
+    @property
+    def motor_inertia(self) -> _Vector:
+        """Motor inertias B (nv,)."""
+    @property
+    def stiffness(self) -> _Vector:
+        """Joint stiffnesses K (nv,)."""
+    @property
+    def link_damping(self) -> _Vector:
+        """Link damping D_q (nv,)."""
+    @property
+    def motor_damping(self) -> _Vector:
+        """Motor damping D_theta (nv,)."""
+
+@final
+class GravityCancellation:
+    """Dynamic gravity cancellation tau = tau_g + tau0 (12), tau_g of eq. (13).
+
+    The link then moves exactly as the gravity-free robot driven by tau0 (for the single
+    link, tau_g is the closed form (15)).
+    """
+
+    def __new__(cls, model: Model, drives: ElasticDrives) -> GravityCancellation: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        tau0: npt.ArrayLike,
+    ) -> _Vector:
+        """The motor torque tau = tau_g + tau0 at the measured state."""
+    def gravity_torque(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+    ) -> _Vector:
+        """tau_g = g + K⁻¹ D_theta g' + K⁻¹ B g'' of (13) at the measured state."""
+
+@final
+class CancellingPd:
+    """PD regulator with dynamic gravity cancellation (19-21) towards the set-point ``q_d``.
+
+    Regulates q → q_d for any KP, KD > 0 and any K > 0 (Theorem 1).
+    """
+
+    def __new__(
+        cls,
+        model: Model,
+        drives: ElasticDrives,
+        kp: _Param,
+        kd: _Param,
+        q_d: npt.ArrayLike,
+    ) -> CancellingPd: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+    ) -> _Vector:
+        """The motor torque (19) at the measured state."""
+    def set_target(self, q_d: npt.ArrayLike) -> None:
+        """Change the set-point q_d."""
+    @property
+    def pd_torque(self) -> _Vector:
+        """The PD part tau0 of the last call."""
+    @property
+    def gravity_torque(self) -> _Vector:
+        """The gravity-cancelling part tau_g of the last call."""
+    def motor_equilibrium(self) -> _Vector:
+        """The motor position at the closed-loop equilibrium q = q_d."""
+
+@final
+class MotorPd:
+    """Motor PD without gravity compensation: tau = KP (q_d - theta) - KD dtheta (001 slides)."""
+
+    def __new__(
+        cls,
+        model: Model,
+        drives: ElasticDrives,
+        kp: _Param,
+        kd: _Param,
+        q_d: npt.ArrayLike,
+    ) -> MotorPd: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+    ) -> _Vector:
+        """The motor torque at the measured state."""
+    def set_target(self, q_d: npt.ArrayLike) -> None:
+        """Change the set-point q_d."""
+    @property
+    def motor_reference(self) -> _Vector:
+        """The motor reference theta_d = q_d + K⁻¹ g(q_d)."""
+
+@final
+class PdConstantGravity:
+    """PD + constant gravity compensation: tau = KP (theta_d - theta) - KD dtheta + g(q_d)."""
+
+    def __new__(
+        cls,
+        model: Model,
+        drives: ElasticDrives,
+        kp: _Param,
+        kd: _Param,
+        q_d: npt.ArrayLike,
+    ) -> PdConstantGravity: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+    ) -> _Vector:
+        """The motor torque at the measured state."""
+    def set_target(self, q_d: npt.ArrayLike) -> None:
+        """Change the set-point q_d."""
+    @property
+    def motor_reference(self) -> _Vector:
+        """The motor reference theta_d = q_d + K⁻¹ g(q_d)."""
+
+@final
+class PdOnlineGravity:
+    """PD + on-line compensation: tau = KP (theta_d - theta) - KD dtheta + g(theta - K⁻¹ g(q_d))."""
+
+    def __new__(
+        cls,
+        model: Model,
+        drives: ElasticDrives,
+        kp: _Param,
+        kd: _Param,
+        q_d: npt.ArrayLike,
+    ) -> PdOnlineGravity: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+    ) -> _Vector:
+        """The motor torque at the measured state."""
+    def set_target(self, q_d: npt.ArrayLike) -> None:
+        """Change the set-point q_d."""
+    @property
+    def motor_reference(self) -> _Vector:
+        """The motor reference theta_d = q_d + K⁻¹ g(q_d)."""
+
+@final
+class PdQuasiStatic:
+    """PD + quasi-static compensation: tau = KP (theta_d - theta) - KD dtheta + g(qbar(theta)).
+
+    qbar solves g(qbar) + K (qbar - theta) = 0 by Newton with warm start (at most
+    ``max_iterations`` per call, relative ``tolerance``); failure → ``NoConvergenceError``.
+    """
+
+    def __new__(
+        cls,
+        model: Model,
+        drives: ElasticDrives,
+        kp: _Param,
+        kd: _Param,
+        q_d: npt.ArrayLike,
+        max_iterations: int = 50,
+        tolerance: float = 1e-12,
+    ) -> PdQuasiStatic: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+    ) -> _Vector:
+        """The motor torque at the measured state."""
+    def set_target(self, q_d: npt.ArrayLike) -> None:
+        """Change the set-point q_d."""
+    @property
+    def motor_reference(self) -> _Vector:
+        """The motor reference theta_d = q_d + K⁻¹ g(q_d)."""
+    @property
+    def iterations(self) -> int:
+        """Newton iterations of the last call."""
+    @property
+    def residual(self) -> float:
+        """Final residual ‖g(qbar) + K (qbar - theta)‖∞ of the last call."""
+    @property
+    def quasi_static_position(self) -> _Vector:
+        """qbar(theta) of the last call."""
+    def reset(self) -> None:
+        """Forget the warm start (the next call starts from theta)."""
+
+@final
+class FeedbackLinearization:
+    """Feedback linearization of the elastic-joint robot (relative degree 4, 001 slides).
+
+    Makes q^(4) = v with v = q_d^(4) + K3 e^(3) + K2 e^(2) + K1 e^(1) + K0 e, e = q_d - q.
+    Give either ``lam`` (all four poles at -lam) or ``gains=(k0, k1, k2, k3)`` (each a
+    scalar or (nv,)), checked Hurwitz (else ``ValueError``).
+    """
+
+    def __new__(
+        cls,
+        model: Model,
+        drives: ElasticDrives,
+        lam: float | None = None,
+        gains: tuple[_Param, _Param, _Param, _Param] | None = None,
+    ) -> FeedbackLinearization: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike,
+        ddq_d: npt.ArrayLike,
+        d3q_d: npt.ArrayLike,
+        d4q_d: npt.ArrayLike,
+    ) -> _Vector:
+        """The tracking torque for the reference sample (q_d, ..., q_d^(4))."""
+    def compute_with_input(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        v: npt.ArrayLike,
+    ) -> _Vector:
+        """The inner linearizing torque making q^(4) = v (no outer loop)."""
+    @property
+    def link_acceleration(self) -> _Vector:
+        """q^(2) computed from the state by the last call."""
+    @property
+    def link_jerk(self) -> _Vector:
+        """q^(3) computed from the state by the last call."""
+    @property
+    def new_input(self) -> _Vector:
+        """The new input v of the last call."""
+
+@final
+class Feedforward:
+    """The nominal motor trajectory along q_d(t) (001 slides, reduced model with damping)."""
+
+    def __new__(cls, model: Model, drives: ElasticDrives) -> Feedforward: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike,
+        ddq_d: npt.ArrayLike,
+        d3q_d: npt.ArrayLike,
+        d4q_d: npt.ArrayLike,
+    ) -> tuple[_Vector, _Vector, _Vector]:
+        """``(tau_d, theta_d, dtheta_d)`` at one reference sample."""
+
+@final
+class LinearTracking:
+    """Feedforward + motor PD: tau = tau_d + KP (theta_d - theta) + KD (dtheta_d - dtheta)."""
+
+    def __new__(
+        cls, model: Model, drives: ElasticDrives, kp: _Param, kd: _Param
+    ) -> LinearTracking: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike,
+        ddq_d: npt.ArrayLike,
+        d3q_d: npt.ArrayLike,
+        d4q_d: npt.ArrayLike,
+    ) -> _Vector:
+        """The motor torque for the reference sample (q_d, ..., q_d^(4))."""
+
+@final
+class NonlinearCancellation:
+    """Dynamic gravity cancellation for nonlinear flexibility, eq. (26) for n joints.
+
+    ``transmission``: one characteristic for every joint or a sequence of nv of them; ``b``
+    (> 0), ``d_q``, ``d_theta`` (>= 0, default 0): scalars or (nv,). phi0 from (28)
+    (closed form for Cubic/Linear, Newton otherwise), dphi0 from (30).
+    """
+
+    def __new__(
+        cls,
+        model: Model,
+        transmission: _Transmission | list[_Transmission] | tuple[_Transmission, ...],
+        b: _Param,
+        d_q: _Param | None = None,
+        d_theta: _Param | None = None,
+    ) -> NonlinearCancellation: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        tau0: npt.ArrayLike,
+    ) -> _Vector:
+        """The motor torque tau = tau_g + alpha_g tau0 of (26) at the measured state."""
+    @property
+    def phi0(self) -> _Vector:
+        """The target deformation phi0 of (28) of the last call."""
+    @property
+    def dphi0(self) -> _Vector:
+        """Its rate (30) of the last call."""
+    @property
+    def alpha_g(self) -> _Vector:
+        """alpha_g = sigma(phi0) / sigma(phi) of the last call."""
+    @property
+    def gravity_torque(self) -> _Vector:
+        """The gravity part tau_g of the last call."""
+    def reset(self) -> None:
+        """Forget the previous phi0 (Newton warm start)."""
+
+@final
+class VsaCancellation:
+    """Gravity cancellation for variable-stiffness antagonistic joints, law (39) (n joints).
+
+    Two motors per joint acting through the same characteristic. ``b`` (> 0) and ``d_theta``
+    (>= 0) are scalars or (2nv,) (first motors, then second motors); ``d_q`` scalar or (nv,).
+    theta, dtheta, tau0 and the result have 2nv entries in that layout. (phi10, phi20) from
+    (40) by Newton warm-started from the previous call (branch chosen at the first call).
+    ``SingularError`` when the matrix A is singular (theta1 = theta2).
+    """
+
+    def __new__(
+        cls,
+        model: Model,
+        transmission: _Transmission | list[_Transmission] | tuple[_Transmission, ...],
+        b: _Param,
+        d_q: _Param | None = None,
+        d_theta: _Param | None = None,
+    ) -> VsaCancellation: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints n (motor vectors have 2n entries)."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        tau0: npt.ArrayLike,
+    ) -> _Vector:
+        """The motor torques (tau1, tau2) of (39), shape (2nv,)."""
+    @property
+    def phi0(self) -> _Vector:
+        """The target deformations (phi10, phi20) of (40) of the last call, (2nv,)."""
+    @property
+    def dphi0(self) -> _Vector:
+        """Their rates of the last call, (2nv,)."""
+    @property
+    def device_stiffness(self) -> _Vector:
+        """The device stiffness sigma_t = sigma(phi1) + sigma(phi2) per joint, (nv,)."""
+    @property
+    def iterations(self) -> list[int]:
+        """Newton iterations per joint at the last call."""
+    @property
+    def residuals(self) -> list[float]:
+        """Residual of (40) per joint at the last call."""
+    @property
+    def mean_iterations(self) -> float:
+        """Mean Newton iterations per joint solve since construction."""
+    def reset(self) -> None:
+        """Forget the previous solutions of (40) (the branch is chosen again)."""
+
+@final
+class AntagonisticConstantCancellation:
+    """Gravity cancellation for antagonistic joints of constant but different stiffness (54-56).
+
+    ``k``: the m*nv stiffnesses, motor-major (all first motors, then all second motors, ...);
+    m = len(k) / nv motors per joint. ``b``, ``d_theta``: scalars or (m*nv,); ``d_q``: scalar
+    or (nv,). Give ``alpha`` (2nv, the output constants of (50); two motors: law (55)) or
+    ``weights`` (m*nv: the corrected (56)), not both.
+    """
+
+    def __new__(
+        cls,
+        model: Model,
+        k: npt.ArrayLike,
+        b: _Param,
+        d_q: _Param | None = None,
+        d_theta: _Param | None = None,
+        alpha: npt.ArrayLike | None = None,
+        weights: npt.ArrayLike | None = None,
+    ) -> AntagonisticConstantCancellation: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints n."""
+    @property
+    def motors(self) -> int:
+        """Motors per joint m."""
+    @property
+    def shares(self) -> _Vector:
+        """The gravity shares beta (m*nv): theta - theta0 = beta g(q), sum_i K_i beta_i = 1."""
+    @property
+    def gravity_torque(self) -> _Vector:
+        """The gravity part tau_g of the last call (m*nv)."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        tau0: npt.ArrayLike,
+    ) -> _Vector:
+        """The motor torques tau = tau0 + tau_g of (54), shape (m*nv,)."""
+
+@final
+class VariableStiffnessFl:
+    """Feedback linearization with variable joint stiffness (002 slides): q → q_d, k → k_d.
+
+    Model M q^(2) + N + K (q - theta) = 0, B theta^(2) + K (theta - q) = tau, K = diag(k).
+    ``gamma=None``: stiffness model 1 (k = tau_k, dynamically extended; the stiffness input
+    is u_k = tau_k^(2)); ``gamma`` given (scalar or (nv,)): model 2, k^(2) = gamma tau_k
+    (input tau_k). Outer-loop poles: (s + lam)⁴ for q, (s + mu)² for k.
+    """
+
+    def __new__(
+        cls,
+        model: Model,
+        motor_inertia: _Param,
+        lam: float,
+        mu: float,
+        gamma: _Param | None = None,
+    ) -> VariableStiffnessFl: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    @property
+    def dynamic_extension(self) -> bool:
+        """True for stiffness model 1 (input u_k = tau_k^(2))."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        k: npt.ArrayLike,
+        dk: npt.ArrayLike,
+        q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike,
+        ddq_d: npt.ArrayLike,
+        d3q_d: npt.ArrayLike,
+        d4q_d: npt.ArrayLike,
+        k_d: npt.ArrayLike,
+        dk_d: npt.ArrayLike,
+        ddk_d: npt.ArrayLike,
+    ) -> tuple[_Vector, _Vector]:
+        """``(tau, stiffness_input)`` of the tracking law (``SingularError`` if some k <= 0)."""
+    def compute_with_input(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        k: npt.ArrayLike,
+        dk: npt.ArrayLike,
+        v_q: npt.ArrayLike,
+        v_k: npt.ArrayLike,
+    ) -> tuple[_Vector, _Vector]:
+        """``(tau, stiffness_input)`` making q^(4) = v_q and k^(2) = v_k."""
+    def decoupling_matrix(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        k: npt.ArrayLike,
+        dk: npt.ArrayLike,
+    ) -> _Matrix:
+        """The decoupling matrix Q (2nv, 2nv): [q^(4); k^(2)] = [alpha; beta] + Q [tau; tau_k]."""
+
+@final
+class VsFeedforward:
+    """Dynamic inversion along (q_d(t), k_d(t)) for variable joint stiffness (002 slides).
+
+    ``gamma`` as in ``VariableStiffnessFl``. Requires k_d > 0 (else ``SingularError``).
+    """
+
+    def __new__(
+        cls, model: Model, motor_inertia: _Param, gamma: _Param | None = None
+    ) -> VsFeedforward: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike,
+        ddq_d: npt.ArrayLike,
+        d3q_d: npt.ArrayLike,
+        d4q_d: npt.ArrayLike,
+        k_d: npt.ArrayLike,
+        dk_d: npt.ArrayLike,
+        ddk_d: npt.ArrayLike,
+    ) -> tuple[_Vector, _Vector, _Vector, _Vector, _Vector, _Vector]:
+        """``(tau_d, theta_d, dtheta_d, ddtheta_d, tau_k_d, stiffness_input_d)``."""
+
+# ----- simulator ----------------------------------------------------------------------------
+
+def simulate(
+    name: str,
+    duration: float | None = None,
+    dt: float | None = None,
+    mode: str | None = None,
+    control_period: float | None = None,
+    mcap: str | PathLike[str] | None = None,
+    log_period: float | None = None,
+) -> _Result:
+    """Run scenario ``name`` (see ``scenarios()``) and return its logs as NumPy arrays.
+
+    Options default to the scenario's (``scenario_info(name)``): ``duration`` [s], ``dt``
+    (RK4 step [s]), ``mode`` ``"continuous"`` (controller at every RK4 stage) or
+    ``"sampled"`` (zero-order hold every ``control_period`` s; giving only
+    ``control_period`` selects it), ``log_period`` [s] of the records (default 1e-3). With
+    ``mcap=path`` the run is also written to that MCAP file (channels ``/robot``, ``/twin``,
+    ``/joint_states`` (``foxglove.JointStates``), ``/reference``); the file is finished even
+    when the run fails. The GIL is released during the run; Ctrl-C stops it
+    (``KeyboardInterrupt``).
+
+    Keys of the result: ``t`` (samples,) and ``q``, ``dq``, ``theta``, ``dtheta``, ``tau``,
+    ``stiffness`` (samples, width) of the gravity-loaded robot (antagonistic motors: all
+    first motors, then all second motors); the same prefixed ``twin_`` for the gravity-free
+    twin when the scenario has one; ``ref_t``, ``ref_q``, ``ref_dq`` (and other non-empty
+    reference fields) when it has a reference; ``scenario``; ``joint_names``; ``summary`` =
+    {``scenario``, ``check`` (name of the check figure), ``value``, ``passed``,
+    ``criterion`` (text or None), ``figures`` (dict name → value), ``steps``, ``t_end``,
+    ``text`` (the one-line summary of ``flex-sim run``)}.
+
+    Raises ``ValueError`` for an unknown scenario name or invalid options, ``OSError`` if
+    the MCAP file cannot be written, ``FlexError`` subclasses when a controller fails or the
+    run diverges.
+    """
+
+def scenarios() -> list[tuple[str, str]]:
+    """The scenarios as ``(name, description)`` pairs, in the order of DESIGN §5."""
+
+def scenario_info(name: str) -> dict[str, Any]:
+    """Defaults of scenario ``name``.
+
+    Keys ``name``, ``description``, ``duration``, ``dt``, ``control_period`` (None:
+    continuous control). Unknown name → ``ValueError``.
+    """
+
+def read_mcap(path: str | PathLike[str], lenient: bool = False) -> _Result:
+    """Read an MCAP file written by ``simulate(..., mcap=path)`` or ``flex-sim run --out``.
+
+    Returns the arrays of ``simulate`` (``t``, ``q``, ..., ``twin_*``, ``ref_*``,
+    ``scenario``, ``joint_names``) with ``summary`` = None, ``truncated`` (why reading
+    stopped early, or None) and ``topics`` (topic → {``schema_name``, ``schema_encoding``,
+    ``message_encoding``, ``message_count``}). ``lenient=True`` reads what it can of a
+    truncated file (a crashed run); otherwise a damaged file raises ``FlexError``. A missing
+    file raises ``FileNotFoundError``.
+    """

@@ -1,0 +1,264 @@
+//! The simulator of flex-sim from Python: `simulate`, `scenarios`, `read_mcap` (DESIGN §5, §6).
+//!
+//! `simulate(name, ...)` runs a scenario with the GIL released, collecting every record in a
+//! `MemorySink` (and, with `mcap=path`, also writing the MCAP file through a `TeeSink`); the
+//! result is a dict of NumPy arrays. While the run lasts, the worker checks for pending
+//! signals every [`SIGNAL_CHECK`] of wall time, so Ctrl-C (`KeyboardInterrupt`) stops a run
+//! started from the main thread; the MCAP file is finished in every case.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use flex_sim::rk4::ControlMode;
+use flex_sim::scenarios as scenario;
+use flex_sim::scenarios::{RunOptions, SCENARIOS, Summary};
+use flex_sim::{
+    Channel, ChannelLog, Field, McapLog, McapOptions, McapSink, MemorySink, Meta, SimError, Sink,
+    TeeSink,
+};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{array1, array2};
+use crate::errors::{OrRaise, io_error, to_py_err};
+
+/// How often a running simulation looks for pending Python signals (Ctrl-C).
+const SIGNAL_CHECK: Duration = Duration::from_millis(50);
+
+/// The dict keys of a channel's arrays: `t`, `q`, `dq`, `theta`, `dtheta`, `tau`, `stiffness`,
+/// each prefixed (`""`, `"twin_"`, `"ref_"`).
+fn put_channel(
+    py: Python<'_>,
+    out: &Bound<'_, PyDict>,
+    prefix: &str,
+    log: &ChannelLog,
+    skip_empty_fields: bool,
+) -> PyResult<()> {
+    out.set_item(format!("{prefix}t"), array1(py, log.t()))?;
+    for field in Field::ALL {
+        let series = log.field(field);
+        let keep =
+            !skip_empty_fields || series.width() > 0 || matches!(field, Field::Q | Field::Dq);
+        if keep {
+            let array = array2(py, log.len(), series.width(), series.as_flat().to_vec())?;
+            out.set_item(format!("{prefix}{}", field.name()), array)?;
+        }
+    }
+    Ok(())
+}
+
+/// The result dict shared by `simulate` and `read_mcap`.
+fn result_dict<'py, 'a>(
+    py: Python<'py>,
+    meta: Option<&Meta>,
+    channel: &dyn Fn(Channel) -> &'a ChannelLog,
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    put_channel(py, &out, "", channel(Channel::Robot), false)?;
+    let twin = channel(Channel::Twin);
+    if !twin.is_empty() {
+        put_channel(py, &out, "twin_", twin, false)?;
+    }
+    let reference = channel(Channel::Reference);
+    if !reference.is_empty() {
+        put_channel(py, &out, "ref_", reference, true)?;
+    }
+    let (scenario, names) = match meta {
+        Some(m) => (Some(m.scenario.clone()), m.joint_names.clone()),
+        None => (None, Vec::new()),
+    };
+    out.set_item("scenario", scenario)?;
+    out.set_item("joint_names", names)?;
+    Ok(out)
+}
+
+fn summary_dict<'py>(py: Python<'py>, s: &Summary) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("scenario", &s.scenario)?;
+    d.set_item("check", s.check)?;
+    d.set_item("value", s.value)?;
+    d.set_item("passed", s.passed())?;
+    d.set_item("criterion", s.criterion.map(|(text, _)| text))?;
+    let figures = PyDict::new(py);
+    for (name, value) in &s.figures {
+        figures.set_item(*name, *value)?;
+    }
+    d.set_item("figures", figures)?;
+    d.set_item("steps", s.steps)?;
+    d.set_item("t_end", s.t_end)?;
+    d.set_item("text", s.to_string())?;
+    Ok(d)
+}
+
+/// `mode`/`control_period` → the control mode, as the `flex-sim` command does.
+fn control_mode(
+    name: &str,
+    mode: Option<&str>,
+    control_period: Option<f64>,
+) -> PyResult<Option<ControlMode>> {
+    let info = scenario::find(name).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    match (mode, control_period) {
+        (Some("continuous"), Some(_)) => Err(PyValueError::new_err(
+            "control_period only applies to mode='sampled'",
+        )),
+        (Some("continuous"), None) => Ok(Some(ControlMode::Continuous)),
+        (Some("sampled"), p) => Ok(Some(ControlMode::Sampled {
+            period: p.or(info.control_period).unwrap_or(1e-3),
+        })),
+        (Some(other), _) => Err(PyValueError::new_err(format!(
+            "mode: expected 'continuous' or 'sampled', got {other:?}"
+        ))),
+        (None, Some(period)) => Ok(Some(ControlMode::Sampled { period })),
+        (None, None) => Ok(None),
+    }
+}
+
+/// What the worker hands back: the run's result, the sinks' `finish` result, the in-memory
+/// log and a Python exception raised by a signal handler during the run.
+struct Outcome {
+    run: Result<Summary, SimError>,
+    finish: Result<(), SimError>,
+    memory: MemorySink,
+    interrupt: Option<PyErr>,
+}
+
+fn run_scenario(name: &str, options: &RunOptions, mcap: Option<&std::path::Path>) -> Outcome {
+    let mut interrupt: Option<PyErr> = None;
+    let mut last_check = Instant::now();
+    let mut progress = |t: f64, _t_end: f64| -> flex_sim::Result<()> {
+        if last_check.elapsed() >= SIGNAL_CHECK {
+            last_check = Instant::now();
+            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                interrupt = Some(e);
+                return Err(SimError::Interrupted { t });
+            }
+        }
+        Ok(())
+    };
+    let mut memory = MemorySink::new();
+    let (run, finish) = match mcap {
+        None => {
+            let run = scenario::run(name, options, &mut memory, &mut progress);
+            (run, memory.finish())
+        }
+        Some(path) => match McapSink::create(path, McapOptions::default()) {
+            Err(e) => (Err(e), Ok(())),
+            Ok(file) => {
+                let mut tee = TeeSink::new(&mut memory, file);
+                let run = scenario::run(name, options, &mut tee, &mut progress);
+                // Finish the file whatever happened, so that it keeps what was logged.
+                (run, tee.finish())
+            }
+        },
+    };
+    Outcome {
+        run,
+        finish,
+        memory,
+        interrupt,
+    }
+}
+
+/// Run scenario `name` and return its logs as NumPy arrays (see the stubs for the keys).
+#[pyfunction]
+#[pyo3(signature = (name, duration = None, dt = None, mode = None, control_period = None, mcap = None, log_period = None))]
+#[allow(clippy::too_many_arguments)]
+fn simulate<'py>(
+    py: Python<'py>,
+    name: &str,
+    duration: Option<f64>,
+    dt: Option<f64>,
+    mode: Option<&str>,
+    control_period: Option<f64>,
+    mcap: Option<PathBuf>,
+    log_period: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let mode = control_mode(name, mode, control_period)?;
+    let options = RunOptions {
+        duration,
+        dt,
+        mode,
+        log_period,
+    };
+    let name_owned = name.to_string();
+    let outcome = py.detach(move || run_scenario(&name_owned, &options, mcap.as_deref()));
+    let summary = match outcome.run {
+        Ok(summary) => summary,
+        Err(e) => {
+            return Err(match outcome.interrupt {
+                Some(interrupt) => interrupt,
+                None => to_py_err(py, e),
+            });
+        }
+    };
+    outcome.finish.or_raise(py)?;
+    let memory = &outcome.memory;
+    let out = result_dict(py, memory.meta(), &|c| memory.channel(c))?;
+    out.set_item("summary", summary_dict(py, &summary)?)?;
+    Ok(out)
+}
+
+/// The scenarios as (name, description) pairs, in the order of DESIGN §5.
+#[pyfunction]
+fn scenarios() -> Vec<(&'static str, &'static str)> {
+    SCENARIOS.iter().map(|s| (s.name, s.description)).collect()
+}
+
+/// The defaults of scenario `name`: duration, dt, control_period (None: continuous).
+#[pyfunction]
+fn scenario_info<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+    let info = scenario::find(name).or_raise(py)?;
+    let d = PyDict::new(py);
+    d.set_item("name", info.name)?;
+    d.set_item("description", info.description)?;
+    d.set_item("duration", info.duration)?;
+    d.set_item("dt", info.dt)?;
+    d.set_item("control_period", info.control_period)?;
+    Ok(d)
+}
+
+/// Read an MCAP file written by `simulate(..., mcap=path)` or `flex-sim run --out`.
+#[pyfunction]
+#[pyo3(signature = (path, lenient = false))]
+fn read_mcap(py: Python<'_>, path: PathBuf, lenient: bool) -> PyResult<Bound<'_, PyDict>> {
+    if let Err(e) = std::fs::File::open(&path) {
+        return Err(io_error(&path, &e));
+    }
+    if path.is_dir() {
+        let e = std::io::Error::new(std::io::ErrorKind::IsADirectory, "is a directory");
+        return Err(io_error(&path, &e));
+    }
+    let log: McapLog = py
+        .detach(|| {
+            if lenient {
+                flex_sim::read_mcap_lenient(&path)
+            } else {
+                flex_sim::read_mcap(&path)
+            }
+        })
+        .or_raise(py)?;
+    let out = result_dict(py, log.meta.as_ref(), &|c| log.channel(c))?;
+    out.set_item("summary", py.None())?;
+    out.set_item("truncated", log.truncated.clone())?;
+    let topics = PyDict::new(py);
+    for (topic, info) in &log.topics {
+        let t = PyDict::new(py);
+        t.set_item("schema_name", &info.schema_name)?;
+        t.set_item("schema_encoding", &info.schema_encoding)?;
+        t.set_item("message_encoding", &info.message_encoding)?;
+        t.set_item("message_count", info.message_count())?;
+        topics.set_item(topic, t)?;
+    }
+    out.set_item("topics", topics)?;
+    Ok(out)
+}
+
+/// Add the simulator functions to the module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_info, m)?)?;
+    m.add_function(wrap_pyfunction!(read_mcap, m)?)?;
+    Ok(())
+}
