@@ -83,9 +83,22 @@ pub(crate) fn root_acceleration(model: &Model) -> Motion {
     }
 }
 
-/// Update `data.li_m_i` for configuration `q` (already checked).
+/// Update `data.li_m_i` for configuration `q` (already checked). The placements depend only
+/// on the model's kinematics and on q, so they are recomputed only when q (bit for bit) or
+/// the model differs from the last call — controllers that run several algorithms at the
+/// same q (RNEA, CRBA, the high-order passes) pay for the sines and cosines once.
 #[inline]
 pub(crate) fn update_placements(model: &Model, data: &mut Data, q: &[f64]) {
+    let same = data.placements_model == Some(model.kinematics_id())
+        && data.placements_q.len() == q.len()
+        && data
+            .placements_q
+            .iter()
+            .zip(q)
+            .all(|(a, b)| a.to_bits() == b.to_bits());
+    if same {
+        return;
+    }
     for (((m, p), k), qi) in data
         .li_m_i
         .iter_mut()
@@ -96,6 +109,10 @@ pub(crate) fn update_placements(model: &Model, data: &mut Data, q: &[f64]) {
     {
         *m = joint_placement(p, k, *qi);
     }
+    for (c, qi) in data.placements_q.iter_mut().zip(q) {
+        *c = *qi;
+    }
+    data.placements_model = Some(model.kinematics_id());
 }
 
 /// Recursive Newton–Euler inverse dynamics τ = M(q)q̈ + c(q, q̇) + g(q).

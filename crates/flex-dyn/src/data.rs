@@ -12,7 +12,8 @@ use crate::spatial::{Force, Inertia, Motion, Se3, Vec3};
 #[derive(Debug, Clone)]
 pub struct Data {
     pub(crate) nv: usize,
-    /// Placement of joint frame `i` in its parent joint frame at the last configuration.
+    /// Placement of joint frame `i` in its parent joint frame at the last configuration
+    /// (an output: the algorithms keep it in step with q; do not write it).
     pub li_m_i: Vec<Se3>,
     /// Placement of joint frame `i` in the root (world) frame (set by
     /// [`crate::forward_kinematics`]).
@@ -58,6 +59,10 @@ pub struct Data {
     pub ddg: DVector<f64>,
     /// Gravity Jacobian ∂g/∂q of the last [`crate::gravity_jacobian`] call (`nv × nv`).
     pub dg_dq: DMatrix<f64>,
+    /// Configuration at which `li_m_i` was last computed (see `update_placements`).
+    pub(crate) placements_q: Vec<f64>,
+    /// Kinematics identity of the model `li_m_i` was computed for (None: not yet).
+    pub(crate) placements_model: Option<u64>,
     /// Scratch unit vector (size `nv`).
     pub(crate) unit: DVector<f64>,
 }
@@ -90,6 +95,8 @@ impl Data {
             dg: DVector::zeros(nv),
             ddg: DVector::zeros(nv),
             dg_dq: DMatrix::zeros(nv, nv),
+            placements_q: vec![0.0; nv],
+            placements_model: None,
             unit: DVector::zeros(nv),
         }
     }

@@ -103,7 +103,7 @@ pub struct Frame {
 /// limits and gravity. Build it from URDF ([`Model::from_urdf_file`],
 /// [`Model::from_urdf_str`]), with a [`ModelBuilder`], or take a sample from
 /// [`crate::samples`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Model {
     pub(crate) name: String,
     /// `parents[i]` < `i` for `i ≥ 1`; `parents[0] = 0`. Size `njoints = nv + 1`.
@@ -122,7 +122,28 @@ pub struct Model {
     pub(crate) gravity: Vec3,
     /// Link frames.
     pub(crate) frames: Vec<Frame>,
+    /// Identity of this model's kinematics (topology, placements, axes): unique per built
+    /// model, shared by its clones (which have the same kinematics). Gravity and inertias
+    /// do not enter joint placements, so changing gravity keeps it.
+    pub(crate) kinematics_id: u64,
 }
+
+impl PartialEq for Model {
+    /// Models are equal when all their parameters are (the cache identity is ignored).
+    fn eq(&self, other: &Self) -> bool {
+        self.name == other.name
+            && self.parents == other.parents
+            && self.placements == other.placements
+            && self.kinds == other.kinds
+            && self.inertias == other.inertias
+            && self.names == other.names
+            && self.limits == other.limits
+            && self.gravity == other.gravity
+            && self.frames == other.frames
+    }
+}
+
+static NEXT_KINEMATICS_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 /// The default gravity, (0, 0, −9.81) m/s².
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
@@ -176,6 +197,11 @@ impl Model {
     /// Gravity acceleration in the root frame [m/s²].
     pub fn gravity(&self) -> [f64; 3] {
         [self.gravity.x, self.gravity.y, self.gravity.z]
+    }
+
+    /// Identity of the model's kinematics, for workspace caches (see [`Model`]).
+    pub(crate) fn kinematics_id(&self) -> u64 {
+        self.kinematics_id
     }
 
     /// Change gravity (must be finite).
@@ -277,6 +303,7 @@ impl ModelBuilder {
                 limits: Vec::new(),
                 gravity: Vec3::from(DEFAULT_GRAVITY),
                 frames: Vec::new(),
+                kinematics_id: 0,
             },
         }
     }
@@ -390,7 +417,7 @@ impl ModelBuilder {
 
     /// Finish the model.
     pub fn build(self) -> Result<Model> {
-        Ok(self.model)
+        Ok(self.finish())
     }
 
     /// Infallible variants for the crate's own sample models, whose parameters are known to
@@ -426,7 +453,9 @@ impl ModelBuilder {
         self.model.gravity = Vec3::from(gravity);
     }
 
-    pub(crate) fn finish(self) -> Model {
+    pub(crate) fn finish(mut self) -> Model {
+        self.model.kinematics_id =
+            NEXT_KINEMATICS_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         self.model
     }
 }

@@ -8,7 +8,7 @@
 
 mod common;
 use common::{assert_close, robots};
-use flex_dyn::samples::SampleRng;
+use flex_dyn::samples::{self, SampleRng};
 use flex_dyn::{
     Data, HighOrderOptions, coriolis, crba, forward_dynamics, gravity, gravity_derivatives,
     gravity_jacobian, nonlinear_effects, rnea, rnea_derivatives, rnea_derivatives_with,
@@ -179,4 +179,51 @@ fn high_order_identities() {
             "{name}: all zero"
         );
     }
+}
+
+#[test]
+fn one_workspace_shared_by_models_and_configurations_gives_fresh_results() {
+    // The joint placements are cached per (model kinematics, q): switching model or q must
+    // never reuse stale placements.
+    let ur5 = samples::ur5().unwrap();
+    // Same size and frames, other kinematics: a longer upper arm.
+    let chain = flex_dyn::Model::from_urdf_str(
+        &samples::UR5_URDF.replace(r#"xyz="0.0 -0.1197 0.425""#, r#"xyz="0.0 -0.1197 0.6""#),
+    )
+    .unwrap();
+    let mut tilted = ur5.clone();
+    tilted.set_gravity([1.0, 2.0, -9.0]).unwrap();
+    let mut rng = SampleRng::new(15);
+    let mut shared = Data::new(&ur5);
+    for _ in 0..5 {
+        let (q, v, a) = (
+            rng.vec(6, -2.0, 2.0),
+            rng.vec(6, -1.0, 1.0),
+            rng.vec(6, -1.0, 1.0),
+        );
+        // The three models really differ at this state (else the test could not see a stale
+        // cache).
+        let t_ur5 = rnea(&ur5, &mut Data::new(&ur5), &q, &v, &a)
+            .unwrap()
+            .clone();
+        assert!((&t_ur5 - rnea(&chain, &mut Data::new(&chain), &q, &v, &a).unwrap()).amax() > 1e-3);
+        assert!(
+            (&t_ur5 - rnea(&tilted, &mut Data::new(&tilted), &q, &v, &a).unwrap()).amax() > 1e-3
+        );
+        for model in [&ur5, &chain, &tilted, &ur5] {
+            let fresh = rnea(model, &mut Data::new(model), &q, &v, &a)
+                .unwrap()
+                .clone();
+            let reused = rnea(model, &mut shared, &q, &v, &a).unwrap().clone();
+            assert_eq!(fresh, reused, "{}", model.name());
+            let fresh_m = crba(model, &mut Data::new(model), &q).unwrap().clone();
+            assert_eq!(fresh_m, *crba(model, &mut shared, &q).unwrap());
+        }
+    }
+    assert_eq!(ur5, ur5.clone());
+    assert_eq!(
+        samples::ur5().unwrap(),
+        ur5,
+        "equal parameters compare equal"
+    );
 }
