@@ -19,6 +19,8 @@ import re
 import sys
 
 RATIO_BASE = {  # algorithm -> the rnea entry it is compared with
+    "rnea_high_order_by_differences": "rnea",
+    "gravity_derivatives": "rnea",
     "rnea_high_order": "rnea",
     "gravity_cancellation": "rnea",
     "cancelling_pd": "rnea",
@@ -56,24 +58,47 @@ def pinocchio(path: pathlib.Path) -> dict:
     return out
 
 
+MAIN_ROBOTS = ["ur5", "panda", "panda_arm", "chain24"]
+PIN_ALG = {"rnea": "rnea", "crba_cholesky": "crba_cholesky", "gravity": "gravity"}
+
+
+def ratio_text(group: str, robot: str, ns: float, med: dict, pin: dict) -> str:
+    base = RATIO_BASE.get(group)
+    if base:
+        ref_robot = ARM_ROBOT.get(robot, robot) if group in CONTROLLERS else robot
+        ref = med.get((base, ref_robot))
+        if ref:
+            return f" ({ns / ref:.1f}× rnea)"
+    if (group, robot) in pin:
+        return f" ({ns / pin[(group, robot)]:.2f}× Pinocchio)"
+    return ""
+
+
 def table(med: dict, pin: dict, machine: str) -> str:
-    rows = ["| benchmark | robot | median [ns] | ratio |", "|---|---|---:|---|"]
-    for (group, robot), ns in sorted(med.items()):
-        ratio = ""
-        base = RATIO_BASE.get(group)
-        if base:
-            ref_robot = ARM_ROBOT.get(robot, robot) if group in CONTROLLERS else robot
-            ref = med.get((base, ref_robot))
-            if ref:
-                ratio = f"{ns / ref:.2f}× rnea/{ref_robot}"
-        if group == "rnea" and ("rnea", robot) in pin:
-            ratio = f"{ns / pin[('rnea', robot)]:.2f}× Pinocchio"
-        if group == "crba_cholesky" and ("crba_cholesky", robot) in pin:
-            ratio = f"{ns / pin[('crba_cholesky', robot)]:.2f}× Pinocchio"
-        rows.append(f"| `{group}/{robot}` | {robot} | {ns:,.0f} | {ratio} |")
-    for (alg, robot), ns in sorted(pin.items()):
-        rows.append(f"| Pinocchio `{alg}` (C++, -march=native) | {robot} | {ns:,.0f} | |")
-    return f"Measured on {machine}.\n\n" + "\n".join(rows) + "\n"
+    groups = sorted({g for g, r in med if r in MAIN_ROBOTS}, key=lambda g: (g != "rnea", g))
+    head = "| algorithm | " + " | ".join(MAIN_ROBOTS) + " |"
+    rows = [head, "|---|" + "---:|" * len(MAIN_ROBOTS)]
+    for g in groups:
+        cells = []
+        for r in MAIN_ROBOTS:
+            ns = med.get((g, r))
+            cells.append("" if ns is None else f"{ns:,.0f}{ratio_text(g, r, ns, med, pin)}")
+        rows.append(f"| `{g}` | " + " | ".join(cells) + " |")
+    for alg in sorted({a for a, _ in pin}):
+        cells = [f"{pin[(alg, r)]:,.0f}" if (alg, r) in pin else "" for r in MAIN_ROBOTS]
+        rows.append(f"| Pinocchio `{alg}` (C++, -march=native) | " + " | ".join(cells) + " |")
+    other = sorted((g, r, ns) for (g, r), ns in med.items() if r not in MAIN_ROBOTS)
+    rows2 = ["| benchmark | median [ns] |", "|---|---:|"]
+    rows2 += [f"| `{g}/{r}` | {ns:,.0f} |" for g, r, ns in other]
+    return (
+        f"Measured on {machine}. Median ns per call; in parentheses the ratio to `rnea` of the same "
+        "robot (controllers on `panda` use the 7-DoF arm and are compared with `rnea/panda_arm`) "
+        "or to Pinocchio's C++ on the same machine.\n\n"
+        + "\n".join(rows)
+        + "\n\nSingle-joint and other benchmarks:\n\n"
+        + "\n".join(rows2)
+        + "\n"
+    )
 
 
 def main() -> int:
