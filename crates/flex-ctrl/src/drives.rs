@@ -26,6 +26,7 @@ use flex_dyn::Model;
 use nalgebra::DVector;
 use serde::Deserialize;
 
+use crate::elastic::check_params;
 use crate::error::{CtrlError, Result};
 
 /// Diagonal drive parameters of an n-joint elastic robot, eqs. (1–2) of
@@ -56,53 +57,15 @@ struct DriveFile {
     joints: BTreeMap<String, DriveEntry>,
 }
 
-fn check_param(what: &str, i: usize, value: f64, strictly_positive: bool) -> Result<()> {
-    let name = || format!("{what}[{i}]");
-    if !value.is_finite() {
-        return Err(CtrlError::InvalidParameter {
-            what: name(),
-            value,
-            reason: "must be finite",
-        });
-    }
-    if strictly_positive && value <= 0.0 {
-        return Err(CtrlError::InvalidParameter {
-            what: name(),
-            value,
-            reason: "must be > 0",
-        });
-    }
-    if !strictly_positive && value < 0.0 {
-        return Err(CtrlError::InvalidParameter {
-            what: name(),
-            value,
-            reason: "must be >= 0",
-        });
-    }
-    Ok(())
-}
-
 impl ElasticDrives {
     /// Drives from per-joint values: motor inertias `b` (B > 0), stiffnesses `k` (K > 0), link
     /// damping `d_q` and motor damping `d_theta` (≥ 0). All of the same length.
     pub fn new(b: &[f64], k: &[f64], d_q: &[f64], d_theta: &[f64]) -> Result<Self> {
         let n = b.len();
-        for (what, x) in [("k", k), ("d_q", d_q), ("d_theta", d_theta)] {
-            if x.len() != n {
-                return Err(CtrlError::DimensionMismatch {
-                    what,
-                    expected: n,
-                    got: x.len(),
-                });
-            }
-        }
-        for i in 0..n {
-            let get = |x: &[f64]| x.get(i).copied().unwrap_or(f64::NAN);
-            check_param("B", i, get(b), true)?;
-            check_param("K", i, get(k), true)?;
-            check_param("D_q", i, get(d_q), false)?;
-            check_param("D_theta", i, get(d_theta), false)?;
-        }
+        check_params("B", b, n, true)?;
+        check_params("K", k, n, true)?;
+        check_params("D_q", d_q, n, false)?;
+        check_params("D_theta", d_theta, n, false)?;
         Ok(Self {
             b: DVector::from_column_slice(b),
             k: DVector::from_column_slice(k),

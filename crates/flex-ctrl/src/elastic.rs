@@ -18,6 +18,8 @@ use flex_dyn::{
     Data, Model, cholesky, crba, gravity_derivatives, mass_solve_in_place, nonlinear_effects,
     rnea_first_derivative,
 };
+
+use crate::transmission::check_param;
 use nalgebra::DVector;
 
 use crate::drives::ElasticDrives;
@@ -69,6 +71,64 @@ impl ElasticState<'_> {
     }
 }
 
+/// Validate a parameter vector: length `n`, finite, `> 0` (`strict`) or `≥ 0`.
+pub(crate) fn check_params(what: &'static str, x: &[f64], n: usize, strict: bool) -> Result<()> {
+    if x.len() != n {
+        return Err(CtrlError::DimensionMismatch {
+            what,
+            expected: n,
+            got: x.len(),
+        });
+    }
+    for (i, v) in x.iter().enumerate() {
+        if strict {
+            check_param(
+                &format!("{what}[{i}]"),
+                *v,
+                *v > 0.0,
+                "must be finite and > 0",
+            )?;
+        } else {
+            check_param(
+                &format!("{what}[{i}]"),
+                *v,
+                *v >= 0.0,
+                "must be finite and >= 0",
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// The link acceleration q̈ = M(q)⁻¹(−c(q, q̇) − g(q) − D_q q̇ − τ_link) of the link equation
+/// ((22), (31), (44) of 000_daacad520e10b47d.txt, n-DoF), τ_link being the total
+/// flexibility torque on each joint. Leaves c + g in `data.nle`, M in `data.m` and its
+/// Cholesky factor in `data.chol`. Allocation free.
+pub(crate) fn link_acceleration(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    dq: &[f64],
+    d_q: &DVector<f64>,
+    tau_link: &DVector<f64>,
+    qdd: &mut DVector<f64>,
+) -> Result<()> {
+    nonlinear_effects(model, data, q, dq)?;
+    for ((((out, nle), d), v), t) in qdd
+        .iter_mut()
+        .zip(data.nle.iter())
+        .zip(d_q.iter())
+        .zip(dq)
+        .zip(tau_link.iter())
+    {
+        *out = -nle - d * v - t;
+    }
+    crba(model, data, q)?;
+    cholesky(model, data)?;
+    mass_solve_in_place(model, data, qdd.as_mut_slice())?;
+    check_output("link acceleration", qdd)
+}
+
 /// Workspace shared by the elastic-joint laws: q̈ and q⁽³⁾ of the link from the state.
 #[derive(Debug, Clone)]
 pub(crate) struct LinkWork {
@@ -79,6 +139,8 @@ pub(crate) struct LinkWork {
     pub q3: DVector<f64>,
     /// Kept at zero.
     pub zeros: DVector<f64>,
+    /// Flexibility torque on the links, K(q − θ).
+    pub tau_link: DVector<f64>,
 }
 
 impl LinkWork {
@@ -89,35 +151,37 @@ impl LinkWork {
             qdd: DVector::zeros(n),
             q3: DVector::zeros(n),
             zeros: DVector::zeros(n),
+            tau_link: DVector::zeros(n),
         }
     }
 
-    /// q̈ = M⁻¹(K(θ − q) − c − g − D_q q̇), the link equation (1) solved for q̈; leaves the
-    /// Cholesky factor of M(q) in `data.chol`.
+    /// q̈ = M⁻¹(K(θ − q) − c − g − D_q q̇), the link equation (1) solved for q̈ (through
+    /// [`link_acceleration`] with τ_link = K(q − θ)); leaves the Cholesky factor of M(q) in
+    /// `data.chol`.
     pub fn link_acceleration(
         &mut self,
         model: &Model,
         drives: &ElasticDrives,
         s: &ElasticState<'_>,
     ) -> Result<()> {
-        nonlinear_effects(model, &mut self.data, s.q, s.dq)?;
-        for (i, out) in self.qdd.iter_mut().enumerate() {
-            let k = drives.stiffness().get(i).copied().unwrap_or(0.0);
-            let dq = drives.link_damping().get(i).copied().unwrap_or(0.0);
-            let (Some(q), Some(th), Some(v), Some(n)) = (
-                s.q.get(i),
-                s.theta.get(i),
-                s.dq.get(i),
-                self.data.nle.get(i),
-            ) else {
-                continue;
-            };
-            *out = k * (th - q) - n - dq * v;
+        for (((t, k), q), th) in self
+            .tau_link
+            .iter_mut()
+            .zip(drives.stiffness().iter())
+            .zip(s.q)
+            .zip(s.theta)
+        {
+            *t = k * (q - th);
         }
-        crba(model, &mut self.data, s.q)?;
-        cholesky(model, &mut self.data)?;
-        mass_solve_in_place(model, &self.data, self.qdd.as_mut_slice())?;
-        Ok(())
+        link_acceleration(
+            model,
+            &mut self.data,
+            s.q,
+            s.dq,
+            drives.link_damping(),
+            &self.tau_link,
+            &mut self.qdd,
+        )
     }
 
     /// q⁽³⁾ = M⁻¹(K(θ̇ − q̇) − D_q q̈ − [Ṁq̈ + ṅ]) from the time derivative of (1), where

@@ -68,14 +68,13 @@
 
 use std::sync::Arc;
 
-use flex_dyn::{
-    Data, Model, cholesky, crba, gravity_derivatives, mass_solve_in_place, nonlinear_effects,
-};
+use flex_dyn::{Data, Model, gravity_derivatives};
 use nalgebra::DVector;
 
 use crate::elastic::{ElasticState, check_input, check_output};
+pub(crate) use crate::elastic::{check_params, link_acceleration};
 use crate::error::{CtrlError, Result};
-use crate::transmission::{Transmission, TransmissionEval, check_param, solve_deformation};
+use crate::transmission::{Transmission, TransmissionEval, solve_deformation};
 
 /// A per-joint flexibility characteristic τ_e(φ) shared between controllers (eqs. (22–23),
 /// (29), (31–33) of 000_daacad520e10b47d.txt). Build with `Arc::new(Cubic::new(k, kc)?)`.
@@ -103,64 +102,6 @@ pub(crate) fn put(x: &mut [f64], i: usize, v: f64, what: &'static str) -> Result
     })?;
     *slot = v;
     Ok(())
-}
-
-/// Validate a parameter vector: length `n`, finite, `> 0` (`strict`) or `≥ 0`.
-pub(crate) fn check_params(what: &'static str, x: &[f64], n: usize, strict: bool) -> Result<()> {
-    if x.len() != n {
-        return Err(CtrlError::DimensionMismatch {
-            what,
-            expected: n,
-            got: x.len(),
-        });
-    }
-    for (i, v) in x.iter().enumerate() {
-        if strict {
-            check_param(
-                &format!("{what}[{i}]"),
-                *v,
-                *v > 0.0,
-                "must be finite and > 0",
-            )?;
-        } else {
-            check_param(
-                &format!("{what}[{i}]"),
-                *v,
-                *v >= 0.0,
-                "must be finite and >= 0",
-            )?;
-        }
-    }
-    Ok(())
-}
-
-/// The link acceleration q̈ = M(q)⁻¹(−c(q, q̇) − g(q) − D_q q̇ − τ_link) of the link equation
-/// ((22), (31), (44) of 000_daacad520e10b47d.txt, n-DoF), τ_link being the total
-/// flexibility torque on each joint. Leaves c + g in `data.nle`, M in `data.m` and its
-/// Cholesky factor in `data.chol`. Allocation free.
-pub(crate) fn link_acceleration(
-    model: &Model,
-    data: &mut Data,
-    q: &[f64],
-    dq: &[f64],
-    d_q: &DVector<f64>,
-    tau_link: &DVector<f64>,
-    qdd: &mut DVector<f64>,
-) -> Result<()> {
-    nonlinear_effects(model, data, q, dq)?;
-    for ((((out, nle), d), v), t) in qdd
-        .iter_mut()
-        .zip(data.nle.iter())
-        .zip(d_q.iter())
-        .zip(dq)
-        .zip(tau_link.iter())
-    {
-        *out = -nle - d * v - t;
-    }
-    crba(model, data, q)?;
-    cholesky(model, data)?;
-    mass_solve_in_place(model, data, qdd.as_mut_slice())?;
-    check_output("link acceleration", qdd)
 }
 
 /// Per-joint parameters of n joints with nonlinear flexibility (model (22–23) of

@@ -13,7 +13,7 @@ use std::sync::Arc;
 use flex_ctrl::{ElasticDrives, Transmission};
 use flex_dyn::{Data, Model, forward_dynamics};
 
-use crate::error::{Result, SimError};
+use crate::error::{Result, SimError, check_len};
 use crate::rk4::Plant;
 use crate::sink::{SampleDims, SampleMut};
 
@@ -173,17 +173,6 @@ impl std::fmt::Debug for NonlinearPlant {
     }
 }
 
-fn check_len(what: &'static str, got: usize, expected: usize) -> Result<()> {
-    if got != expected {
-        return Err(SimError::DimensionMismatch {
-            what,
-            expected,
-            got,
-        });
-    }
-    Ok(())
-}
-
 impl NonlinearPlant {
     /// The plant of `model`, one transmission per joint.
     pub fn new(
@@ -192,10 +181,10 @@ impl NonlinearPlant {
         motors: MotorParams,
     ) -> Result<Self> {
         let n = model.nv();
-        check_len("transmissions", transmissions.len(), n)?;
-        check_len("B", motors.b.len(), n)?;
-        check_len("D_theta", motors.d_theta.len(), n)?;
-        check_len("D_q", motors.d_q.len(), n)?;
+        check_len("transmissions", n, transmissions.len())?;
+        check_len("B", n, motors.b.len())?;
+        check_len("D_theta", n, motors.d_theta.len())?;
+        check_len("D_q", n, motors.d_q.len())?;
         Ok(Self {
             model: model.clone(),
             transmissions,
@@ -323,11 +312,11 @@ impl AntagonisticPlant {
                 0 => (&transmissions[0], &motors.b[0], &motors.d_theta[0]),
                 _ => (&transmissions[1], &motors.b[1], &motors.d_theta[1]),
             };
-            check_len("transmissions", tr.len(), n)?;
-            check_len("B", b.len(), n)?;
-            check_len("D_theta", d.len(), n)?;
+            check_len("transmissions", n, tr.len())?;
+            check_len("B", n, b.len())?;
+            check_len("D_theta", n, d.len())?;
         }
-        check_len("D_q", motors.d_q.len(), n)?;
+        check_len("D_q", n, motors.d_q.len())?;
         Ok(Self {
             model: model.clone(),
             transmissions,
@@ -461,7 +450,7 @@ impl VariableStiffnessPlant {
     /// The plant of `model` with motor inertias `b` (> 0) and stiffness dynamics `stiffness`.
     pub fn new(model: &Model, b: &[f64], stiffness: StiffnessModel) -> Result<Self> {
         let n = model.nv();
-        check_len("B", b.len(), n)?;
+        check_len("B", n, b.len())?;
         if b.iter().any(|x| !x.is_finite() || *x <= 0.0) {
             return Err(SimError::invalid_option(
                 "B",
