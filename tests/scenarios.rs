@@ -207,3 +207,48 @@ fn every_listed_scenario_runs() {
         assert!(sink.channel(Channel::Robot).len() >= 2, "{}", info.name);
     }
 }
+
+#[test]
+fn a_controller_error_mid_run_names_the_time_and_the_file_keeps_what_was_logged() {
+    use flexjoint::control::{CtrlError, ElasticDrives};
+    use flexjoint::sim::rk4::{ControlMode, Sim};
+    use flexjoint::sim::{ElasticFeedback, ElasticPlant, SimError};
+    let model = flexjoint::dynamics::samples::single_link().unwrap();
+    let drives = ElasticDrives::uniform(1, 50.0, 100.0, 0.1, 1.0).unwrap();
+    let ctrl = ElasticFeedback::new(1, |t, _s, u: &mut [f64]| {
+        if t > 0.05 {
+            return Err(CtrlError::Singular {
+                what: "test matrix",
+            }
+            .into());
+        }
+        u.fill(1.0);
+        Ok(())
+    });
+    let plant = ElasticPlant::new(&model, &drives).unwrap();
+    let mut sim = Sim::new(plant, ctrl, &[0.0; 4], 1e-4, ControlMode::Continuous).unwrap();
+    let dir = std::env::temp_dir().join(format!("flexjoint-fail-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("fail.mcap");
+    let mut mcap = McapSink::create(&path, McapOptions::default()).unwrap();
+    mcap.begin(&flexjoint::sim::Meta::with_default_joint_names("fail", 1))
+        .unwrap();
+    let err = sim.run(1.0, 10, &mut mcap).unwrap_err();
+    mcap.finish().unwrap();
+    match &err {
+        SimError::ControllerFailed { t, source } => {
+            assert!((0.05..0.0502).contains(t), "{err}");
+            assert!(source.to_string().contains("test matrix"), "{err}");
+        }
+        other => panic!("unexpected error {other}"),
+    }
+    assert!(
+        err.to_string().contains("controller failed at t = 0.05"),
+        "{err}"
+    );
+    let log = read_mcap(&path).unwrap();
+    let robot = &log.channels[0];
+    // Logged every 1 ms up to the failure at 50 ms.
+    assert!((50..=51).contains(&robot.len()), "{} records", robot.len());
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -15,7 +15,7 @@
 //!
 //! Each crate's error enum (`DynError`, `CtrlError`, `SimError`) implements [`Classify`];
 //! [`to_py_err`] turns any of them into a `PyErr`. The wrapping variants (`CtrlError::Dyn`,
-//! `SimError::Ctrl`, `SimError::Dyn`) forward to the wrapped error's class.
+//! `SimError::Ctrl`, `SimError::Dyn`, `SimError::ControllerFailed`) forward to the wrapped error's class.
 //!
 //! | Rust variant | Python class |
 //! | --- | --- |
@@ -226,6 +226,7 @@ impl Classify for SimError {
                 Class::Flex
             }
             SimError::Io { .. } => Class::Os,
+            SimError::ControllerFailed { source, .. } => source.class(),
             SimError::Ctrl(e) => e.class(),
             SimError::Dyn(e) => e.class(),
         }

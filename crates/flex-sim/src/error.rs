@@ -54,6 +54,15 @@ pub enum SimError {
         /// The operating system's message.
         reason: String,
     },
+    /// The controller failed during a run (e.g. a singular matrix): the cause and the
+    /// simulated time of the RK4 stage at which it happened.
+    #[error("controller failed at t = {t:.6} s: {source}")]
+    ControllerFailed {
+        /// Simulated time [s] of the failing evaluation.
+        t: f64,
+        /// What went wrong.
+        source: Box<SimError>,
+    },
     /// The run was stopped from outside (Ctrl-C) at simulated time `t`.
     #[error("interrupted at t = {t} s")]
     Interrupted {
@@ -72,6 +81,21 @@ pub enum SimError {
 pub type Result<T> = core::result::Result<T, SimError>;
 
 impl SimError {
+    /// Attach the simulated time to a controller's error (once; option, size and interrupt
+    /// errors pass through unchanged).
+    pub fn controller_failed_at(t: f64, e: SimError) -> Self {
+        match e {
+            SimError::ControllerFailed { .. }
+            | SimError::Interrupted { .. }
+            | SimError::DimensionMismatch { .. }
+            | SimError::InvalidOption { .. } => e,
+            other => SimError::ControllerFailed {
+                t,
+                source: Box::new(other),
+            },
+        }
+    }
+
     /// Shorthand for [`SimError::InvalidOption`].
     pub fn invalid_option(what: &'static str, reason: impl Into<String>) -> Self {
         SimError::InvalidOption {

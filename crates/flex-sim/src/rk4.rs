@@ -354,7 +354,9 @@ impl Rk4 {
         check_len("state", self.state_dim, x.len())?;
         let t = self.time();
         self.u.fill(0.0);
-        controller.compute(t, x, &mut self.u)?;
+        controller
+            .compute(t, x, &mut self.u)
+            .map_err(|e| SimError::controller_failed_at(t, e))?;
         check_finite("controller output", t, &self.u)?;
         self.u_valid = true;
         Ok(())
@@ -473,7 +475,9 @@ fn stage<P: Plant + ?Sized, C: Controller + ?Sized>(
 ) -> Result<()> {
     if continuous {
         us.fill(0.0);
-        controller.compute(t, xs, us)?;
+        controller
+            .compute(t, xs, us)
+            .map_err(|e| SimError::controller_failed_at(t, e))?;
         check_finite("controller output", t, us)?;
         plant.derivative(t, xs, us, dx)?;
     } else {

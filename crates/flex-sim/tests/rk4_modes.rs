@@ -535,8 +535,15 @@ fn controller_errors_propagate() {
         ControlMode::Continuous,
     )
     .unwrap();
-    assert!(matches!(
-        sim.step(),
-        Err(SimError::Ctrl(flex_ctrl::CtrlError::Singular { what: "A" }))
-    ));
+    // The controller's error comes back with the simulated time of the failing stage.
+    match sim.step() {
+        Err(SimError::ControllerFailed { t, source }) => {
+            assert_eq!(t, 0.0);
+            assert!(matches!(
+                *source,
+                SimError::Ctrl(flex_ctrl::CtrlError::Singular { what: "A" })
+            ));
+        }
+        other => panic!("unexpected {other:?}"),
+    }
 }
