@@ -502,7 +502,7 @@ def test_elastic_drives() -> None:
     assert "ElasticDrives" in repr(d)
     with pytest.raises(ValueError, match="B"):
         fj.ElasticDrives(-1.0, 100.0)
-    with pytest.raises(ValueError, match="must be > 0"):
+    with pytest.raises(ValueError, match=r"K\[1\] = 0: must be finite and > 0"):
         fj.ElasticDrives(1.0, [100.0, 0.0])
     with pytest.raises(ValueError, match=r"expected shape \(2,\)"):
         fj.ElasticDrives([1.0, 2.0], [100.0, 100.0, 100.0])
