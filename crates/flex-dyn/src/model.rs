@@ -234,7 +234,7 @@ impl Model {
         self.frames.iter().position(|f| f.name == name)
     }
 
-    /// The model's total mass (all bodies, the fixed base excluded) [kg].
+    /// The model's total mass (all bodies, the fixed base excluded) \[kg\].
     pub fn total_mass(&self) -> f64 {
         self.inertias.iter().skip(1).map(|i| i.mass).sum()
     }

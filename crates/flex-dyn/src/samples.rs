@@ -27,9 +27,9 @@ pub const BAXTER_URDF: &str = include_str!("../../../assets/urdf/baxter.urdf");
 pub struct SingleLink {
     /// Link inertia about the joint axis M [N·mm·s²/rad].
     pub inertia: f64,
-    /// Link mass m [kg].
+    /// Link mass m \[kg\].
     pub mass: f64,
-    /// Distance of the centre of mass from the joint d [mm].
+    /// Distance of the centre of mass from the joint d \[mm\].
     pub com_distance: f64,
     /// Gravity acceleration g₀ [mm/s²].
     pub g0: f64,
@@ -93,7 +93,7 @@ pub fn planar_two_link() -> Model {
     two_link(0.5, 0.5, 1.0, 1.0)
 }
 
-/// [`planar_two_link`] with given lengths [m] and masses [kg].
+/// [`planar_two_link`] with given lengths \[m\] and masses \[kg\].
 pub fn two_link(l1: f64, l2: f64, m1: f64, m2: f64) -> Model {
     let rod = |m: f64, l: f64| {
         let i = m * l * l / 12.0;

@@ -27,7 +27,7 @@ pub struct Motion {
 pub struct Force {
     /// Moment n about the frame origin [N·m].
     pub angular: Vec3,
-    /// Force f [N].
+    /// Force f \[N\].
     pub linear: Vec3,
 }
 
@@ -158,7 +158,7 @@ impl Force {
 pub struct Se3 {
     /// Rotation `aRb`.
     pub rotation: Mat3,
-    /// Position of *b*'s origin in *a* [m].
+    /// Position of *b*'s origin in *a* \[m\].
     pub translation: Vec3,
 }
 
@@ -305,9 +305,9 @@ pub fn axis_rotation(axis: &Vec3, sin: f64, cos: f64) -> Mat3 {
 /// centre of mass, all expressed in the body frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Inertia {
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Centre of mass in the body frame [m].
+    /// Centre of mass in the body frame \[m\].
     pub com: Vec3,
     /// Rotational inertia about the centre of mass, body axes [kg·m²].
     pub inertia_com: Mat3,

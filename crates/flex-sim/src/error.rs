@@ -21,7 +21,7 @@ pub enum SimError {
     NonFinite {
         /// Which quantity (`"state"`, `"state derivative"`, `"controller output"`, a field name).
         what: &'static str,
-        /// Simulated time [s] at which it was detected (for an RK4 stage: the stage time).
+        /// Simulated time \[s\] at which it was detected (for an RK4 stage: the stage time).
         t: f64,
     },
     /// A simulation or logging option is out of range (dt ≤ 0, a control period that is not an
@@ -58,7 +58,7 @@ pub enum SimError {
     /// simulated time of the RK4 stage at which it happened.
     #[error("controller failed at t = {t:.6} s: {source}")]
     ControllerFailed {
-        /// Simulated time [s] of the failing evaluation.
+        /// Simulated time \[s\] of the failing evaluation.
         t: f64,
         /// What went wrong.
         source: Box<SimError>,
@@ -66,7 +66,7 @@ pub enum SimError {
     /// The run was stopped from outside (Ctrl-C) at simulated time `t`.
     #[error("interrupted at t = {t} s")]
     Interrupted {
-        /// Simulated time [s] when the run stopped.
+        /// Simulated time \[s\] when the run stopped.
         t: f64,
     },
     /// An error from a controller (flex-ctrl).

@@ -187,7 +187,7 @@ fn json_err(e: &serde_json::Error) -> SimError {
     }
 }
 
-/// Simulated time [s] → MCAP nanoseconds, `round(t·1e9)`.
+/// Simulated time \[s\] → MCAP nanoseconds, `round(t·1e9)`.
 pub fn time_to_ns(t: f64) -> Result<u64> {
     let ns = (t * 1e9).round();
     if !ns.is_finite() {
@@ -676,9 +676,9 @@ pub struct TopicInfo {
     pub message_encoding: String,
     /// The channel's metadata.
     pub metadata: BTreeMap<String, String>,
-    /// log_time of every message, in file order [ns].
+    /// log_time of every message, in file order \[ns\].
     pub log_times: Vec<u64>,
-    /// publish_time of every message [ns].
+    /// publish_time of every message \[ns\].
     pub publish_times: Vec<u64>,
     /// Sequence number of every message.
     pub sequences: Vec<u32>,

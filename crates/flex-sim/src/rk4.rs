@@ -190,12 +190,12 @@ pub enum ControlMode {
     /// while the plant is sub-stepped with dt. `period` must be a positive integer multiple of
     /// dt within 1e-9 s. Used by `panda-elastic-fl` (1 kHz).
     Sampled {
-        /// Control period [s].
+        /// Control period \[s\].
         period: f64,
     },
 }
 
-/// Tolerance [s] for "the control period is an integer multiple of dt".
+/// Tolerance \[s\] for "the control period is an integer multiple of dt".
 pub const PERIOD_TOLERANCE: f64 = 1e-9;
 
 /// Fixed-step classic RK4 integrator of a closed loop (module docs give the scheme).
@@ -226,7 +226,7 @@ pub struct Rk4 {
 }
 
 impl Rk4 {
-    /// An integrator for a plant with `state_dim` states and `input_dim` inputs, step `dt` [s],
+    /// An integrator for a plant with `state_dim` states and `input_dim` inputs, step `dt` \[s\],
     /// starting at t = 0. Errors: `InvalidOption` for dt ≤ 0 or non-finite, or a sampled
     /// period that is not a positive integer multiple of dt within [`PERIOD_TOLERANCE`].
     pub fn new(dt: f64, mode: ControlMode, state_dim: usize, input_dim: usize) -> Result<Self> {
@@ -274,7 +274,7 @@ impl Rk4 {
         Rk4::new(dt, mode, plant.state_dim(), plant.input_dim())
     }
 
-    /// Time step [s].
+    /// Time step \[s\].
     pub fn dt(&self) -> f64 {
         self.dt
     }
@@ -299,7 +299,7 @@ impl Rk4 {
         self.hold_steps
     }
 
-    /// Current simulated time tₖ = t₀ + k·dt [s].
+    /// Current simulated time tₖ = t₀ + k·dt \[s\].
     pub fn time(&self) -> f64 {
         self.t0 + self.steps as f64 * self.dt
     }
@@ -523,7 +523,7 @@ pub struct RunStats {
     pub steps: u64,
     /// Records handed to the sink (all channels).
     pub records: u64,
-    /// Simulated time at the end [s].
+    /// Simulated time at the end \[s\].
     pub t_end: f64,
 }
 
@@ -593,7 +593,7 @@ impl<P: Plant, C: Controller> Sim<P, C> {
             .step(&mut self.plant, &mut self.controller, &mut self.x)
     }
 
-    /// Current simulated time [s].
+    /// Current simulated time \[s\].
     pub fn t(&self) -> f64 {
         self.rk4.time()
     }
@@ -771,7 +771,7 @@ where
         self.twin.step()
     }
 
-    /// Current simulated time [s].
+    /// Current simulated time \[s\].
     pub fn t(&self) -> f64 {
         self.robot.t()
     }

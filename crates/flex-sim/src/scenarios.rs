@@ -29,11 +29,11 @@ pub struct ScenarioInfo {
     pub name: &'static str,
     /// One-line description.
     pub description: &'static str,
-    /// Default duration [s].
+    /// Default duration \[s\].
     pub duration: f64,
-    /// Default integration step [s].
+    /// Default integration step \[s\].
     pub dt: f64,
-    /// Default control period for sampled mode, if the scenario is sampled by default [s].
+    /// Default control period for sampled mode, if the scenario is sampled by default \[s\].
     pub control_period: Option<f64>,
 }
 
@@ -146,13 +146,13 @@ pub fn find(name: &str) -> Result<&'static ScenarioInfo> {
 /// How to run a scenario (None = the scenario's default).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct RunOptions {
-    /// Simulated duration [s].
+    /// Simulated duration \[s\].
     pub duration: Option<f64>,
-    /// Integration step [s].
+    /// Integration step \[s\].
     pub dt: Option<f64>,
     /// Control mode (continuous, or sampled with a period).
     pub mode: Option<ControlMode>,
-    /// Log period [s] of simulated time (default 1e-3, at least one step).
+    /// Log period \[s\] of simulated time (default 1e-3, at least one step).
     pub log_period: Option<f64>,
 }
 
@@ -171,7 +171,7 @@ pub struct Summary {
     pub figures: Vec<(&'static str, f64)>,
     /// Integration steps.
     pub steps: u64,
-    /// Final simulated time [s].
+    /// Final simulated time \[s\].
     pub t_end: f64,
 }
 

@@ -136,7 +136,7 @@ impl Meta {
 pub struct Record<'a> {
     /// Which stream.
     pub channel: Channel,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub t: f64,
     /// Link positions q.
     pub q: &'a [f64],
@@ -517,7 +517,7 @@ impl ChannelLog {
         self.t.is_empty()
     }
 
-    /// Simulated times [s].
+    /// Simulated times \[s\].
     pub fn t(&self) -> &[f64] {
         &self.t
     }
