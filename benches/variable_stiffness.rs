@@ -16,11 +16,11 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use flex_ctrl::Reference;
+use flex_ctrl::variable_stiffness::devices::PalliExponential;
 use flex_ctrl::variable_stiffness::{
     AntagonisticFl, ConstantGain, DirectStiffness, PsState, StiffnessDynamics, VariableStiffnessFl,
     VsGains, VsReference, VsState,
 };
-use flex_ctrl::vsa_device::PalliExponential;
 use flex_dyn::samples::{self, SampleRng};
 use flex_dyn::{Data, Model, rnea};
 

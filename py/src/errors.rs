@@ -206,7 +206,8 @@ impl Classify for CtrlError {
         match self {
             CtrlError::DimensionMismatch { .. }
             | CtrlError::NonFinite { .. }
-            | CtrlError::InvalidParameter { .. } => Class::Value,
+            | CtrlError::InvalidParameter { .. }
+            | CtrlError::MissingCommand { .. } => Class::Value,
             CtrlError::Singular { .. } => Class::Singular,
             CtrlError::NoConvergence { .. } => Class::NoConvergence,
             CtrlError::OutOfDomain { .. } => Class::OutOfDomain,

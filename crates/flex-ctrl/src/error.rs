@@ -62,6 +62,15 @@ pub enum CtrlError {
         /// The rule it breaks.
         reason: &'static str,
     },
+    /// A law was called without a command it needs (e.g. a tracking law without a
+    /// reference sample, see [`crate::Command`]).
+    #[error("{law} needs a {what} in its command")]
+    MissingCommand {
+        /// The law (its snake_case kind).
+        law: &'static str,
+        /// What is missing.
+        what: &'static str,
+    },
     /// An error from the dynamics layer.
     #[error(transparent)]
     Dyn(#[from] DynError),

@@ -66,149 +66,15 @@
 //! [`crate::Linear`], and the safeguarded Newton iteration of [`solve_deformation`]
 //! otherwise, warm-started from the previous φ₀ of the same joint.
 
-use std::sync::Arc;
-
 use flex_dyn::{Data, Model, gravity_derivatives};
 use nalgebra::DVector;
 
-use crate::elastic::{ElasticState, check_input, check_output};
-pub(crate) use crate::elastic::{check_params, link_acceleration};
+use crate::check::{at, check_input, check_output, put};
+use crate::elastic::ElasticState;
+use crate::elastic::state::link_acceleration;
 use crate::error::{CtrlError, Result};
-use crate::transmission::{Transmission, TransmissionEval, solve_deformation};
-
-/// A per-joint flexibility characteristic τ_e(φ) shared between controllers (eqs. (22–23),
-/// (29), (31–33) of 000_daacad520e10b47d.txt). Build with `Arc::new(Cubic::new(k, kc)?)`.
-pub type SharedTransmission = Arc<dyn Transmission + Send + Sync>;
-
-/// `x[i]`, or a `DimensionMismatch` instead of a panic (sizes are validated before use, so
-/// this never fails in practice).
-#[inline]
-pub(crate) fn at(x: &[f64], i: usize, what: &'static str) -> Result<f64> {
-    x.get(i).copied().ok_or(CtrlError::DimensionMismatch {
-        what,
-        expected: i + 1,
-        got: x.len(),
-    })
-}
-
-/// Write `x[i] = v`, or a `DimensionMismatch` instead of a panic.
-#[inline]
-pub(crate) fn put(x: &mut [f64], i: usize, v: f64, what: &'static str) -> Result<()> {
-    let got = x.len();
-    let slot = x.get_mut(i).ok_or(CtrlError::DimensionMismatch {
-        what,
-        expected: i + 1,
-        got,
-    })?;
-    *slot = v;
-    Ok(())
-}
-
-/// Per-joint parameters of n joints with nonlinear flexibility (model (22–23) of
-/// 000_daacad520e10b47d.txt, n-DoF, all diagonal): a characteristic τ_e,j, the motor inertia
-/// B_j > 0 and the viscous coefficients D_q,j, D_θ,j ≥ 0.
-#[derive(Clone)]
-pub struct NonlinearJoints {
-    transmissions: Vec<SharedTransmission>,
-    b: DVector<f64>,
-    d_q: DVector<f64>,
-    d_theta: DVector<f64>,
-}
-
-impl core::fmt::Debug for NonlinearJoints {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("NonlinearJoints")
-            .field(
-                "transmissions",
-                &self
-                    .transmissions
-                    .iter()
-                    .map(|t| t.name())
-                    .collect::<Vec<_>>(),
-            )
-            .field("b", &self.b.as_slice())
-            .field("d_q", &self.d_q.as_slice())
-            .field("d_theta", &self.d_theta.as_slice())
-            .finish()
-    }
-}
-
-impl NonlinearJoints {
-    /// Joints from one characteristic per joint and per-joint B (> 0), D_q, D_θ (≥ 0), all
-    /// of the same length n (model (22–23) of 000_daacad520e10b47d.txt).
-    ///
-    /// # Errors
-    /// [`CtrlError::DimensionMismatch`] for unequal lengths, [`CtrlError::InvalidParameter`]
-    /// for a non-finite or out-of-range value.
-    pub fn new(
-        transmissions: Vec<SharedTransmission>,
-        b: &[f64],
-        d_q: &[f64],
-        d_theta: &[f64],
-    ) -> Result<Self> {
-        let n = transmissions.len();
-        check_params("B", b, n, true)?;
-        check_params("D_q", d_q, n, false)?;
-        check_params("D_theta", d_theta, n, false)?;
-        Ok(Self {
-            transmissions,
-            b: DVector::from_column_slice(b),
-            d_q: DVector::from_column_slice(d_q),
-            d_theta: DVector::from_column_slice(d_theta),
-        })
-    }
-
-    /// The same characteristic and parameters on each of `n` joints.
-    ///
-    /// # Errors
-    /// As [`NonlinearJoints::new`].
-    pub fn uniform<T: Transmission + Send + Sync + 'static>(
-        n: usize,
-        transmission: T,
-        b: f64,
-        d_q: f64,
-        d_theta: f64,
-    ) -> Result<Self> {
-        let t: SharedTransmission = Arc::new(transmission);
-        Self::new(vec![t; n], &vec![b; n], &vec![d_q; n], &vec![d_theta; n])
-    }
-
-    /// Number of joints.
-    #[must_use]
-    pub fn len(&self) -> usize {
-        self.transmissions.len()
-    }
-
-    /// Whether there are no joints.
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.transmissions.is_empty()
-    }
-
-    /// The characteristics τ_e,j.
-    #[must_use]
-    pub fn transmissions(&self) -> &[SharedTransmission] {
-        &self.transmissions
-    }
-
-    /// Motor inertias B.
-    #[must_use]
-    pub fn motor_inertia(&self) -> &DVector<f64> {
-        &self.b
-    }
-
-    /// Link damping D_q.
-    #[must_use]
-    pub fn link_damping(&self) -> &DVector<f64> {
-        &self.d_q
-    }
-
-    /// Motor damping D_θ.
-    #[must_use]
-    pub fn motor_damping(&self) -> &DVector<f64> {
-        &self.d_theta
-    }
-}
+pub use crate::joints::{NonlinearJoints, SharedTransmission};
+use crate::transmission::{TransmissionEval, solve_deformation};
 
 /// Dynamic gravity cancellation for n joints with nonlinear flexibility: eq. (26) of
 /// 000_daacad520e10b47d.txt generalised to n joints (derivation in the module docs),
@@ -240,6 +106,8 @@ pub struct NonlinearCancellation {
     tau: DVector<f64>,
     iterations: Vec<usize>,
     warm: bool,
+    /// Kept at zero (τ₀ = 0 for [`crate::ElasticLaw`]).
+    zeros: DVector<f64>,
 }
 
 impl NonlinearCancellation {
@@ -270,6 +138,7 @@ impl NonlinearCancellation {
             tau: DVector::zeros(n),
             iterations: vec![0; n],
             warm: false,
+            zeros: DVector::zeros(n),
         })
     }
 
@@ -404,6 +273,22 @@ impl NonlinearCancellation {
             *it = iterations;
         }
         Ok(())
+    }
+
+    /// [`Self::compute`] with τ₀ = 0 when `tau0` is `None` (for the law traits of
+    /// [`crate::law`]).
+    pub(crate) fn compute_or_zero(
+        &mut self,
+        s: &ElasticState<'_>,
+        tau0: Option<&[f64]>,
+    ) -> Result<&DVector<f64>> {
+        // `compute` does not touch `zeros`: take it out for the call (a move, no allocation).
+        let zeros = core::mem::take(&mut self.zeros);
+        let done = self
+            .compute(s, tau0.unwrap_or(zeros.as_slice()))
+            .map(|_| ());
+        self.zeros = zeros;
+        done.map(|()| &self.tau)
     }
 
     /// The scaling α_g = σ(φ₀)/σ(φ) of τ₀ in (26) (per joint), of the last call.

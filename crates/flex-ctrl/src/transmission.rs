@@ -34,6 +34,7 @@
 //! # Ok::<(), flex_ctrl::CtrlError>(())
 //! ```
 
+use crate::check::check_param;
 use crate::error::{CtrlError, Result};
 use crate::jet::{Jet, Real};
 
@@ -216,18 +217,6 @@ fn check_interval(phi: f64, (lo, hi): (f64, f64), characteristic: &'static str) 
             value: phi,
             characteristic,
             domain: "the open interval returned by Transmission::domain()",
-        })
-    }
-}
-
-pub(crate) fn check_param(what: &str, value: f64, ok: bool, reason: &'static str) -> Result<()> {
-    if value.is_finite() && ok {
-        Ok(())
-    } else {
-        Err(CtrlError::InvalidParameter {
-            what: what.to_owned(),
-            value,
-            reason,
         })
     }
 }

@@ -18,7 +18,7 @@ use flex_ctrl::antagonistic::{
     solve_antagonistic,
 };
 use flex_ctrl::transmission::{Cubic, Linear, Transmission, VsaII, solve_deformation};
-use flex_ctrl::vsa_device::{
+use flex_ctrl::variable_stiffness::devices::{
     AntagonisticDevice, MiglioreQuadratic, PalliExponential, VsaCubicPolynomial,
 };
 

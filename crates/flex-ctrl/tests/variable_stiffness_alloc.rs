@@ -12,12 +12,14 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use flex_ctrl::Reference;
+use flex_ctrl::variable_stiffness::devices::{
+    MiglioreQuadratic, PalliExponential, VsaCubicPolynomial,
+};
 use flex_ctrl::variable_stiffness::{
     AntagonisticFl, ConstantGain, DirectStiffness, DynamicExtension, JointSample,
     LinearDeviceStiffness, PsState, StiffnessFn, VariableStiffnessFl, VsFeedforward, VsGains,
     VsReference, VsState,
 };
-use flex_ctrl::vsa_device::{MiglioreQuadratic, PalliExponential, VsaCubicPolynomial};
 use flex_dyn::samples;
 
 thread_local! { static COUNT: Cell<usize> = const { Cell::new(0) }; }

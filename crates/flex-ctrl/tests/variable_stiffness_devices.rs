@@ -15,12 +15,12 @@ mod variable_stiffness_common;
 use flex_ctrl::CtrlError;
 use flex_ctrl::Reference;
 use flex_ctrl::jet::Jet;
+use flex_ctrl::variable_stiffness::devices::{
+    AntagonisticDevice, DeviceFunctions, MiglioreQuadratic, PalliExponential, VsaCubicPolynomial,
+};
 use flex_ctrl::variable_stiffness::{
     AntagonisticFl, DeviceJointAffine, JointSample, LinearDeviceStiffness, PsState,
     StiffnessDynamics, VariableStiffnessFl, VsGains, VsReference,
-};
-use flex_ctrl::vsa_device::{
-    AntagonisticDevice, DeviceFunctions, MiglioreQuadratic, PalliExponential, VsaCubicPolynomial,
 };
 use flex_dyn::samples::{self, SampleRng};
 use flex_dyn::{Data, Model};

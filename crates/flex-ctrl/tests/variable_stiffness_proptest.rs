@@ -8,11 +8,13 @@
 )]
 
 use flex_ctrl::Reference;
+use flex_ctrl::variable_stiffness::devices::{
+    MiglioreQuadratic, PalliExponential, VsaCubicPolynomial,
+};
 use flex_ctrl::variable_stiffness::{
     AntagonisticFl, ConstantGain, DirectStiffness, JointSample, PsState, StiffnessFn,
     VariableStiffnessFl, VsFeedforward, VsGains, VsReference, VsState,
 };
-use flex_ctrl::vsa_device::{MiglioreQuadratic, PalliExponential, VsaCubicPolynomial};
 use flex_dyn::samples;
 use nalgebra::DVector;
 use proptest::prelude::*;

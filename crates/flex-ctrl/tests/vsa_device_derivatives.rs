@@ -9,7 +9,7 @@
 )]
 
 use flex_ctrl::CtrlError;
-use flex_ctrl::vsa_device::{
+use flex_ctrl::variable_stiffness::devices::{
     AntagonisticDevice, DeviceEval, MiglioreQuadratic, PalliExponential, VsaCubicPolynomial,
     motor_torques, motors_from_ps, ps_from_motors,
 };

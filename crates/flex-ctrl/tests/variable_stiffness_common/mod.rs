@@ -12,7 +12,7 @@
 
 use flex_ctrl::jet::Jet;
 use flex_ctrl::variable_stiffness::JointSample;
-use flex_ctrl::vsa_device::DeviceFunctions;
+use flex_ctrl::variable_stiffness::devices::DeviceFunctions;
 use flex_dyn::samples::SampleRng;
 use flex_dyn::{Data, Model, forward_dynamics};
 

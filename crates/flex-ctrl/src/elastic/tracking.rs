@@ -16,8 +16,10 @@
 use flex_dyn::{Data, Model, rnea_derivatives};
 use nalgebra::DVector;
 
-use crate::drives::ElasticDrives;
-use crate::elastic::{ElasticState, LinkWork, PdGains, check_input, check_output};
+use crate::check::{check_input, check_output, izip};
+use crate::elastic::drives::ElasticDrives;
+use crate::elastic::gains::{FlGains, PdGains};
+use crate::elastic::state::{ElasticState, LinkWork};
 use crate::error::{CtrlError, Result};
 
 /// A reference link trajectory sample q_d and its first four time derivatives (each size nv).
@@ -46,67 +48,6 @@ impl Reference<'_> {
     }
 }
 
-/// Gains K₀…K₃ of the linearized error dynamics e⁽⁴⁾ + K₃e⁽³⁾ + K₂ë + K₁ė + K₀e = 0 per joint,
-/// checked to make s⁴ + K₃s³ + K₂s² + K₁s + K₀ Hurwitz (Routh–Hurwitz).
-#[derive(Debug, Clone, PartialEq)]
-pub struct FlGains {
-    k: [DVector<f64>; 4],
-}
-
-impl FlGains {
-    /// Per-joint gains (K₀, K₁, K₂, K₃), each of length n.
-    pub fn new(k0: &[f64], k1: &[f64], k2: &[f64], k3: &[f64]) -> Result<Self> {
-        let n = k0.len();
-        for (what, x) in [("K1", k1), ("K2", k2), ("K3", k3)] {
-            if x.len() != n {
-                return Err(CtrlError::DimensionMismatch {
-                    what,
-                    expected: n,
-                    got: x.len(),
-                });
-            }
-        }
-        for i in 0..n {
-            let g = |x: &[f64]| x.get(i).copied().unwrap_or(f64::NAN);
-            let (a0, a1, a2, a3) = (g(k0), g(k1), g(k2), g(k3));
-            let hurwitz = [a0, a1, a2, a3].iter().all(|a| a.is_finite() && *a > 0.0)
-                && a3 * a2 > a1
-                && a3 * a2 * a1 > a1 * a1 + a3 * a3 * a0;
-            if !hurwitz {
-                return Err(CtrlError::InvalidParameter {
-                    what: format!("feedback-linearization gains of joint {i}"),
-                    value: a0,
-                    reason: "s⁴ + K₃s³ + K₂s² + K₁s + K₀ is not Hurwitz",
-                });
-            }
-        }
-        Ok(Self {
-            k: [
-                DVector::from_column_slice(k0),
-                DVector::from_column_slice(k1),
-                DVector::from_column_slice(k2),
-                DVector::from_column_slice(k3),
-            ],
-        })
-    }
-
-    /// Gains placing all four poles at s = −λ: (s + λ)⁴ = s⁴ + 4λs³ + 6λ²s² + 4λ³s + λ⁴.
-    pub fn from_pole(n: usize, lambda: f64) -> Result<Self> {
-        let l = lambda;
-        Self::new(
-            &vec![l.powi(4); n],
-            &vec![4.0 * l.powi(3); n],
-            &vec![6.0 * l * l; n],
-            &vec![4.0 * l; n],
-        )
-    }
-
-    /// K₀ … K₃.
-    pub fn gains(&self) -> &[DVector<f64>; 4] {
-        &self.k
-    }
-}
-
 /// Feedback linearization of the elastic-joint robot (1–2) (001 slides, "Feedback
 /// linearization", relative degree 4 per joint): makes q⁽⁴⁾ = v with
 /// v = q_d⁽⁴⁾ + K₃(q_d⁽³⁾ − q⁽³⁾) + K₂(q̈_d − q̈) + K₁(q̇_d − q̇) + K₀(q_d − q), so the tracking
@@ -128,11 +69,11 @@ impl FeedbackLinearization {
     pub fn new(model: &Model, drives: &ElasticDrives, gains: &FlGains) -> Result<Self> {
         drives.check_model(model)?;
         let n = model.nv();
-        if gains.k[0].len() != n {
+        if gains.gains()[0].len() != n {
             return Err(CtrlError::DimensionMismatch {
                 what: "gains",
                 expected: n,
-                got: gains.k[0].len(),
+                got: gains.gains()[0].len(),
             });
         }
         Ok(Self {
@@ -169,17 +110,15 @@ impl FeedbackLinearization {
         r.check(n)?;
         self.work.link_acceleration(&self.model, &self.drives, s)?;
         self.work.link_jerk(&self.model, &self.drives, s)?;
-        let [k0, k1, k2, k3] = &self.gains.k;
-        for i in 0..n {
-            let get = |x: &[f64]| x.get(i).copied().unwrap_or(0.0);
-            let getv = |x: &DVector<f64>| x.get(i).copied().unwrap_or(0.0);
-            let e0 = get(r.q) - get(s.q);
-            let e1 = get(r.dq) - get(s.dq);
-            let e2 = get(r.ddq) - getv(&self.work.qdd);
-            let e3 = get(r.d3q) - getv(&self.work.q3);
-            if let Some(vi) = self.v.get_mut(i) {
-                *vi = get(r.d4q) + getv(k3) * e3 + getv(k2) * e2 + getv(k1) * e1 + getv(k0) * e0;
-            }
+        let [k0, k1, k2, k3] = self.gains.gains();
+        let w = &self.work;
+        for (v, (qd, dqd, ddqd, d3qd, d4qd), (q, dq, ddq, d3q), (k0, k1, k2, k3)) in izip!(
+            self.v.iter_mut(),
+            izip!(r.q, r.dq, r.ddq, r.d3q, r.d4q),
+            izip!(s.q, s.dq, w.qdd.iter(), w.q3.iter()),
+            izip!(k0.iter(), k1.iter(), k2.iter(), k3.iter()),
+        ) {
+            *v = d4qd + k3 * (d3qd - d3q) + k2 * (ddqd - ddq) + k1 * (dqd - dq) + k0 * (qd - q);
         }
         self.torque(s)
     }
@@ -195,19 +134,18 @@ impl FeedbackLinearization {
             self.v.as_slice(),
         )?;
         let dr = &self.drives;
-        for (i, t) in self.tau.iter_mut().enumerate() {
-            let g = |x: &DVector<f64>| x.get(i).copied().unwrap_or(0.0);
-            let (b, k, dq, dth) = (
-                g(dr.motor_inertia()),
-                g(dr.stiffness()),
-                g(dr.link_damping()),
-                g(dr.motor_damping()),
-            );
-            let qd = s.dq.get(i).copied().unwrap_or(0.0);
-            let w = s.dtheta.get(i).copied().unwrap_or(0.0);
-            let qdd = g(&self.work.qdd);
-            let q3 = g(&self.work.q3);
-            *t = g(d.tau) + dq * qd + dth * w + b * qdd + b / k * (g(d.ddtau) + dq * q3);
+        for (t, (b, k, d_q, d_th), (v, w, qdd, q3), (tau, ddtau)) in izip!(
+            self.tau.iter_mut(),
+            izip!(
+                dr.motor_inertia().iter(),
+                dr.stiffness().iter(),
+                dr.link_damping().iter(),
+                dr.motor_damping().iter()
+            ),
+            izip!(s.dq, s.dtheta, self.work.qdd.iter(), self.work.q3.iter()),
+            izip!(d.tau.iter(), d.ddtau.iter()),
+        ) {
+            *t = tau + d_q * v + d_th * w + b * qdd + b / k * (ddtau + d_q * q3);
         }
         check_output("torque", &self.tau)?;
         Ok(&self.tau)
@@ -275,35 +213,27 @@ impl Feedforward {
 
     /// τ_d, θ_d, θ̇_d at one reference sample.
     pub fn compute(&mut self, r: &Reference<'_>) -> Result<FeedforwardOutput<'_>> {
-        let n = self.model.nv();
-        r.check(n)?;
+        r.check(self.model.nv())?;
         let d = rnea_derivatives(&self.model, &mut self.data, r.q, r.dq, r.ddq, r.d3q, r.d4q)?;
         let dr = &self.drives;
-        for i in 0..n {
-            let g = |x: &DVector<f64>| x.get(i).copied().unwrap_or(0.0);
-            let gs = |x: &[f64]| x.get(i).copied().unwrap_or(0.0);
-            let (b, k, dq, dth) = (
-                g(dr.motor_inertia()),
-                g(dr.stiffness()),
-                g(dr.link_damping()),
-                g(dr.motor_damping()),
-            );
-            let theta = gs(r.q) + (g(d.tau) + dq * gs(r.dq)) / k;
-            let dtheta = gs(r.dq) + (g(d.dtau) + dq * gs(r.ddq)) / k;
-            let tau = g(d.tau)
-                + dq * gs(r.dq)
-                + dth * dtheta
-                + b * gs(r.ddq)
-                + b / k * (g(d.ddtau) + dq * gs(r.d3q));
-            if let (Some(t), Some(th), Some(w)) = (
-                self.tau_d.get_mut(i),
-                self.theta_d.get_mut(i),
-                self.dtheta_d.get_mut(i),
-            ) {
-                *t = tau;
-                *th = theta;
-                *w = dtheta;
-            }
+        for ((t, th, w), (b, k, d_q, d_th), (q, dq, ddq, d3q), (tau, dtau, ddtau)) in izip!(
+            izip!(
+                self.tau_d.iter_mut(),
+                self.theta_d.iter_mut(),
+                self.dtheta_d.iter_mut()
+            ),
+            izip!(
+                dr.motor_inertia().iter(),
+                dr.stiffness().iter(),
+                dr.link_damping().iter(),
+                dr.motor_damping().iter()
+            ),
+            izip!(r.q, r.dq, r.ddq, r.d3q),
+            izip!(d.tau.iter(), d.dtau.iter(), d.ddtau.iter()),
+        ) {
+            *th = q + (tau + d_q * dq) / k;
+            *w = dq + (dtau + d_q * ddq) / k;
+            *t = tau + d_q * dq + d_th * *w + b * ddq + b / k * (ddtau + d_q * d3q);
         }
         check_output("feedforward torque", &self.tau_d)?;
         check_output("feedforward motor position", &self.theta_d)?;
@@ -336,20 +266,23 @@ impl LinearTracking {
         })
     }
 
+    /// Number of joints.
+    pub fn nv(&self) -> usize {
+        self.tau.len()
+    }
+
     /// Motor torque at the measured state for the reference sample.
     pub fn compute(&mut self, s: &ElasticState<'_>, r: &Reference<'_>) -> Result<&DVector<f64>> {
         let n = self.tau.len();
         s.check(n)?;
         let out = self.ff.compute(r)?;
-        for i in 0..n {
-            let g = |x: &DVector<f64>| x.get(i).copied().unwrap_or(0.0);
-            let th = s.theta.get(i).copied().unwrap_or(0.0);
-            let w = s.dtheta.get(i).copied().unwrap_or(0.0);
-            if let Some(t) = self.tau.get_mut(i) {
-                *t = g(out.tau)
-                    + g(self.gains.kp()) * (g(out.theta) - th)
-                    + g(self.gains.kd()) * (g(out.dtheta) - w);
-            }
+        for (t, (tau_d, th_d, w_d), (th, w), (kp, kd)) in izip!(
+            self.tau.iter_mut(),
+            izip!(out.tau.iter(), out.theta.iter(), out.dtheta.iter()),
+            izip!(s.theta, s.dtheta),
+            izip!(self.gains.kp().iter(), self.gains.kd().iter()),
+        ) {
+            *t = tau_d + kp * (th_d - th) + kd * (w_d - w);
         }
         check_output("torque", &self.tau)?;
         Ok(&self.tau)

@@ -15,8 +15,10 @@
 use flex_dyn::{Data, Model, gravity, gravity_jacobian};
 use nalgebra::{DMatrix, DVector};
 
-use crate::drives::ElasticDrives;
-use crate::elastic::{ElasticState, PdGains, check_input, check_output};
+use crate::check::{check_input, check_output};
+use crate::elastic::drives::ElasticDrives;
+use crate::elastic::gains::PdGains;
+use crate::elastic::state::ElasticState;
 use crate::error::{CtrlError, Result};
 
 /// Common part of the baselines: gains, set-point, θ_d and g(q_d).
@@ -56,9 +58,14 @@ impl MotorPdCore {
         self.q_d.copy_from_slice(q_d);
         let g = gravity(&self.model, &mut self.data, q_d)?;
         self.g_d.copy_from(g);
-        for (i, t) in self.theta_d.iter_mut().enumerate() {
-            let k = self.drives.stiffness().get(i).copied().unwrap_or(1.0);
-            *t = q_d.get(i).copied().unwrap_or(0.0) + self.g_d.get(i).copied().unwrap_or(0.0) / k;
+        for (((t, q), g), k) in self
+            .theta_d
+            .iter_mut()
+            .zip(q_d)
+            .zip(self.g_d.iter())
+            .zip(self.drives.stiffness().iter())
+        {
+            *t = q + g / k;
         }
         Ok(())
     }
@@ -72,21 +79,18 @@ impl MotorPdCore {
         } else {
             &self.q_d
         };
-        for i in 0..n {
-            let (Some(t), Some(x), Some(th), Some(w), Some(kp), Some(kd)) = (
-                self.tau.get_mut(i),
-                target.get(i),
-                s.theta.get(i),
-                s.dtheta.get(i),
-                self.gains.kp().get(i),
-                self.gains.kd().get(i),
-            ) else {
-                continue;
-            };
+        let gains = self.gains.kp().iter().zip(self.gains.kd().iter());
+        for (i, ((t, (x, (th, w))), (kp, kd))) in self
+            .tau
+            .iter_mut()
+            .zip(target.iter().zip(s.theta.iter().zip(s.dtheta)))
+            .zip(gains)
+            .enumerate()
+        {
             let c = match comp {
                 Comp::Zero => 0.0,
-                Comp::TargetGravity => self.g_d.get(i).copied().unwrap_or(0.0),
-                Comp::Vector(v) => v.get(i).copied().unwrap_or(0.0),
+                Comp::TargetGravity => crate::check::at(self.g_d.as_slice(), i, "g(q_d)")?,
+                Comp::Vector(v) => crate::check::at(v.as_slice(), i, "gravity compensation")?,
             };
             *t = kp * (x - th) - kd * w + c;
         }
@@ -104,6 +108,11 @@ enum Comp<'a> {
 
 macro_rules! baseline_common {
     () => {
+        /// Number of joints.
+        pub fn nv(&self) -> usize {
+            self.core.q_d.len()
+        }
+
         /// Change the set-point q_d (recomputes θ_d and g(q_d); allocation-free).
         pub fn set_target(&mut self, q_d: &[f64]) -> Result<()> {
             self.core.set_target(q_d)
@@ -146,7 +155,7 @@ impl MotorPd {
 }
 
 /// PD with constant gravity compensation: τ = K_P(θ_d − θ) − K_D θ̇ + g(q_d),
-/// θ_d = q_d + K⁻¹g(q_d) (001 slides; intro of 000_daacad520e10b47d.txt, ref. [7]).
+/// θ_d = q_d + K⁻¹g(q_d) (001 slides; intro of 000_daacad520e10b47d.txt, ref. \[7\]).
 #[derive(Debug, Clone)]
 pub struct PdConstantGravity {
     core: MotorPdCore,
@@ -175,7 +184,7 @@ impl PdConstantGravity {
 }
 
 /// PD with on-line gravity compensation: τ = K_P(θ_d − θ) − K_D θ̇ + g(θ̃),
-/// θ̃ = θ − K⁻¹g(q_d) (001 slides; 000_daacad520e10b47d.txt ref. [8]).
+/// θ̃ = θ − K⁻¹g(q_d) (001 slides; 000_daacad520e10b47d.txt ref. \[8\]).
 #[derive(Debug, Clone)]
 pub struct PdOnlineGravity {
     core: MotorPdCore,
@@ -205,10 +214,14 @@ impl PdOnlineGravity {
     pub fn compute(&mut self, s: &ElasticState<'_>) -> Result<&DVector<f64>> {
         let n = self.comp.len();
         check_input("theta", s.theta, n)?;
-        for (i, t) in self.theta_tilde.iter_mut().enumerate() {
-            let k = self.core.drives.stiffness().get(i).copied().unwrap_or(1.0);
-            *t = s.theta.get(i).copied().unwrap_or(0.0)
-                - self.core.g_d.get(i).copied().unwrap_or(0.0) / k;
+        for (((t, th), g), k) in self
+            .theta_tilde
+            .iter_mut()
+            .zip(s.theta)
+            .zip(self.core.g_d.iter())
+            .zip(self.core.drives.stiffness().iter())
+        {
+            *t = th - g / k;
         }
         let g = gravity(
             &self.core.model,
@@ -241,7 +254,7 @@ impl Default for QuasiStaticOptions {
 
 /// PD with quasi-static gravity compensation: τ = K_P(θ_d − θ) − K_D θ̇ + g(q̄(θ)), where
 /// q̄(θ) solves g(q̄) + K(q̄ − θ) = 0 (001 slides, "quasi-static estimate q̄(θ)";
-/// 000_daacad520e10b47d.txt ref. [9]) by Newton with Jacobian ∂g/∂q + K, warm-started from the
+/// 000_daacad520e10b47d.txt ref. \[9\]) by Newton with Jacobian ∂g/∂q + K, warm-started from the
 /// previous solution (the first call starts from θ), with backtracking on the residual, and
 /// shifted-Hessian descent steps on the potential where ∂g/∂q + K is not positive definite
 /// (when K does not dominate ∂g/∂q, q̄(θ) is multivalued; the iteration then settles on a
@@ -334,10 +347,15 @@ impl PdQuasiStatic {
         let x = if x_is_trial { &self.trial } else { &self.q_bar };
         let g = gravity(&self.core.model, &mut self.core.data, x.as_slice())?;
         let mut norm = 0.0f64;
-        for (i, r) in self.residual.iter_mut().enumerate() {
-            let k = self.core.drives.stiffness().get(i).copied().unwrap_or(0.0);
-            *r = g.get(i).copied().unwrap_or(0.0)
-                + k * (x.get(i).copied().unwrap_or(0.0) - theta.get(i).copied().unwrap_or(0.0));
+        for ((((r, g), k), x), th) in self
+            .residual
+            .iter_mut()
+            .zip(g.iter())
+            .zip(self.core.drives.stiffness().iter())
+            .zip(x.iter())
+            .zip(theta)
+        {
+            *r = g + k * (x - th);
             norm = norm.max(r.abs());
         }
         Ok(norm)

@@ -26,7 +26,7 @@ use flex_dyn::Model;
 use nalgebra::DVector;
 use serde::Deserialize;
 
-use crate::elastic::check_params;
+use crate::check::check_params;
 use crate::error::{CtrlError, Result};
 
 /// Diagonal drive parameters of an n-joint elastic robot, eqs. (1–2) of

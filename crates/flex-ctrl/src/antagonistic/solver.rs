@@ -156,7 +156,7 @@ pub fn solve_mat2(
 
 /// The rates of the target deformations, from the formula after eq. (43) of
 /// 000_daacad520e10b47d.txt: (φ̇₁₀, φ̇₂₀) = 𝒜⁻¹(φ₁₀, φ₂₀)·(ȧ₁, σ̇_t), where
-/// ȧ₁ = −M q^[3] − D_q q̈ = σ(φ₁)φ̇₁ + σ(φ₂)φ̇₂ + (∂g/∂q) q̇ (eq. (35)) and
+/// ȧ₁ = −M q^\[3\] − D_q q̈ = σ(φ₁)φ̇₁ + σ(φ₂)φ̇₂ + (∂g/∂q) q̇ (eq. (35)) and
 /// σ̇_t = σ′(φ₁)φ̇₁ + σ′(φ₂)φ̇₂ (eq. (37)). `a` is 𝒜 at the solution (see
 /// [`antagonistic_matrix`]).
 ///

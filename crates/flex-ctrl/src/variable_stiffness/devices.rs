@@ -28,9 +28,9 @@
 //! consistent choices of ours (SI: N·m, rad) for tests and examples, not data of the cited
 //! devices.
 
+use crate::check::check_param;
 use crate::error::{CtrlError, Result};
 use crate::jet::{Jet, Real};
-use crate::transmission::check_param;
 
 /// (p, s) = ((θ_α − θ_β)/2, θ_α + θ_β) from the two motor positions (002 slides,
 /// "Application to Antagonistic Variable Stiffness Devices").
@@ -59,7 +59,7 @@ pub fn motor_torques(tau: f64, tau_k: f64) -> (f64, f64) {
 ///
 /// ```
 /// use flex_ctrl::jet::Real;
-/// use flex_ctrl::vsa_device::{AntagonisticDevice, DeviceFunctions};
+/// use flex_ctrl::variable_stiffness::devices::{AntagonisticDevice, DeviceFunctions};
 ///
 /// /// f = e^{s}, g = δ, h = s² (a toy device).
 /// struct Toy;

@@ -1,0 +1,114 @@
+//! Input, parameter and output checks shared by every law of the crate (DESIGN §2.3: sizes
+//! and finiteness are checked before anything reaches a torque, and no output is NaN/inf).
+
+use nalgebra::DVector;
+
+use crate::error::{CtrlError, Result};
+
+/// Check a vector input: size `n`, then finiteness.
+pub(crate) fn check_input(what: &'static str, x: &[f64], n: usize) -> Result<()> {
+    if x.len() != n {
+        return Err(CtrlError::DimensionMismatch {
+            what,
+            expected: n,
+            got: x.len(),
+        });
+    }
+    if x.iter().any(|v| !v.is_finite()) {
+        return Err(CtrlError::NonFinite { what });
+    }
+    Ok(())
+}
+
+/// Refuse to hand out a non-finite output.
+pub(crate) fn check_output(what: &'static str, x: &DVector<f64>) -> Result<()> {
+    if x.iter().any(|v| !v.is_finite()) {
+        return Err(CtrlError::NonFinite { what });
+    }
+    Ok(())
+}
+
+/// One scalar parameter: finite and `ok`, else `InvalidParameter { what, value, reason }`.
+pub(crate) fn check_param(what: &str, value: f64, ok: bool, reason: &'static str) -> Result<()> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(CtrlError::InvalidParameter {
+            what: what.to_owned(),
+            value,
+            reason,
+        })
+    }
+}
+
+/// Validate a parameter vector: length `n`, finite, `> 0` (`strict`) or `≥ 0`; the error
+/// names the element (`B[2]`).
+pub(crate) fn check_params(what: &'static str, x: &[f64], n: usize, strict: bool) -> Result<()> {
+    if x.len() != n {
+        return Err(CtrlError::DimensionMismatch {
+            what,
+            expected: n,
+            got: x.len(),
+        });
+    }
+    for (i, v) in x.iter().enumerate() {
+        let (ok, reason) = if strict {
+            (*v > 0.0, "must be finite and > 0")
+        } else {
+            (*v >= 0.0, "must be finite and >= 0")
+        };
+        if !(v.is_finite() && ok) {
+            check_param(&format!("{what}[{i}]"), *v, ok, reason)?;
+        }
+    }
+    Ok(())
+}
+
+/// `x[i]`, or a `DimensionMismatch` instead of a panic (sizes are validated before use, so
+/// this never fails in practice).
+#[inline]
+pub(crate) fn at(x: &[f64], i: usize, what: &'static str) -> Result<f64> {
+    x.get(i).copied().ok_or(CtrlError::DimensionMismatch {
+        what,
+        expected: i + 1,
+        got: x.len(),
+    })
+}
+
+/// Write `x[i] = v`, or a `DimensionMismatch` instead of a panic.
+#[inline]
+pub(crate) fn put(x: &mut [f64], i: usize, v: f64, what: &'static str) -> Result<()> {
+    let got = x.len();
+    let slot = x.get_mut(i).ok_or(CtrlError::DimensionMismatch {
+        what,
+        expected: i + 1,
+        got,
+    })?;
+    *slot = v;
+    Ok(())
+}
+
+/// Zip any number of iterables into one iterator of flat tuples,
+/// `izip!(a, b, c)` → `(a_i, b_i, c_i)` (the `izip!` of the itertools crate): per-joint loops
+/// over many equally long vectors without indexing. Stops at the shortest input; callers
+/// check the sizes first.
+macro_rules! izip {
+    (@closure $p:pat => $tup:expr) => {
+        |$p| $tup
+    };
+    (@closure $p:pat => ($($tup:tt)*), $_iter:expr $(, $tail:expr)*) => {
+        $crate::check::izip!(@closure ($p, b) => ($($tup)*, b) $(, $tail)*)
+    };
+    ($first:expr $(,)?) => {
+        ::core::iter::IntoIterator::into_iter($first)
+    };
+    ($first:expr, $second:expr $(,)?) => {
+        $crate::check::izip!($first).zip($second)
+    };
+    ($first:expr $(, $rest:expr)* $(,)?) => {
+        $crate::check::izip!($first)
+            $(.zip($rest))*
+            .map($crate::check::izip!(@closure a => (a) $(, $rest)*))
+    };
+}
+pub(crate) use izip;

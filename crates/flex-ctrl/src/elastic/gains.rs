@@ -1,0 +1,128 @@
+//! Gains of the elastic-joint laws: PD gains K_P, K_D (Sect. 3 of 000_daacad520e10b47d.txt,
+//! the 001 slides' regulation and linear-tracking laws) and the gains K₀…K₃ of the
+//! linearized error dynamics of feedback linearization (001 slides, "Feedback
+//! linearization").
+
+use nalgebra::DVector;
+
+use crate::error::{CtrlError, Result};
+
+/// Diagonal PD gains K_P, K_D (per joint, each > 0).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PdGains {
+    kp: DVector<f64>,
+    kd: DVector<f64>,
+}
+
+impl PdGains {
+    /// Gains from per-joint values (same length, finite, > 0).
+    pub fn new(kp: &[f64], kd: &[f64]) -> Result<Self> {
+        if kd.len() != kp.len() {
+            return Err(CtrlError::DimensionMismatch {
+                what: "kd",
+                expected: kp.len(),
+                got: kd.len(),
+            });
+        }
+        for (what, x) in [("K_P", kp), ("K_D", kd)] {
+            for (i, v) in x.iter().enumerate() {
+                if !v.is_finite() || *v <= 0.0 {
+                    return Err(CtrlError::InvalidParameter {
+                        what: format!("{what}[{i}]"),
+                        value: *v,
+                        reason: "must be finite and > 0",
+                    });
+                }
+            }
+        }
+        Ok(Self {
+            kp: DVector::from_column_slice(kp),
+            kd: DVector::from_column_slice(kd),
+        })
+    }
+
+    /// The same gains on each of `n` joints.
+    pub fn uniform(n: usize, kp: f64, kd: f64) -> Result<Self> {
+        Self::new(&vec![kp; n], &vec![kd; n])
+    }
+
+    /// K_P.
+    pub fn kp(&self) -> &DVector<f64> {
+        &self.kp
+    }
+
+    /// K_D.
+    pub fn kd(&self) -> &DVector<f64> {
+        &self.kd
+    }
+
+    pub(crate) fn check(&self, n: usize) -> Result<()> {
+        if self.kp.len() != n {
+            return Err(CtrlError::DimensionMismatch {
+                what: "gains",
+                expected: n,
+                got: self.kp.len(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Gains K₀…K₃ of the linearized error dynamics e⁽⁴⁾ + K₃e⁽³⁾ + K₂ë + K₁ė + K₀e = 0 per joint,
+/// checked to make s⁴ + K₃s³ + K₂s² + K₁s + K₀ Hurwitz (Routh–Hurwitz).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlGains {
+    k: [DVector<f64>; 4],
+}
+
+impl FlGains {
+    /// Per-joint gains (K₀, K₁, K₂, K₃), each of length n.
+    pub fn new(k0: &[f64], k1: &[f64], k2: &[f64], k3: &[f64]) -> Result<Self> {
+        let n = k0.len();
+        for (what, x) in [("K1", k1), ("K2", k2), ("K3", k3)] {
+            if x.len() != n {
+                return Err(CtrlError::DimensionMismatch {
+                    what,
+                    expected: n,
+                    got: x.len(),
+                });
+            }
+        }
+        for (i, (((&a0, &a1), &a2), &a3)) in k0.iter().zip(k1).zip(k2).zip(k3).enumerate() {
+            let hurwitz = [a0, a1, a2, a3].iter().all(|a| a.is_finite() && *a > 0.0)
+                && a3 * a2 > a1
+                && a3 * a2 * a1 > a1 * a1 + a3 * a3 * a0;
+            if !hurwitz {
+                return Err(CtrlError::InvalidParameter {
+                    what: format!("feedback-linearization gains of joint {i}"),
+                    value: a0,
+                    reason: "s⁴ + K₃s³ + K₂s² + K₁s + K₀ is not Hurwitz",
+                });
+            }
+        }
+        Ok(Self {
+            k: [
+                DVector::from_column_slice(k0),
+                DVector::from_column_slice(k1),
+                DVector::from_column_slice(k2),
+                DVector::from_column_slice(k3),
+            ],
+        })
+    }
+
+    /// Gains placing all four poles at s = −λ: (s + λ)⁴ = s⁴ + 4λs³ + 6λ²s² + 4λ³s + λ⁴.
+    pub fn from_pole(n: usize, lambda: f64) -> Result<Self> {
+        let l = lambda;
+        Self::new(
+            &vec![l.powi(4); n],
+            &vec![4.0 * l.powi(3); n],
+            &vec![6.0 * l * l; n],
+            &vec![4.0 * l; n],
+        )
+    }
+
+    /// K₀ … K₃.
+    pub fn gains(&self) -> &[DVector<f64>; 4] {
+        &self.k
+    }
+}

@@ -1,0 +1,38 @@
+//! Elastic joints of constant stiffness, model (1–2) of 000_daacad520e10b47d.txt (the
+//! reduced model of the 001 slides, with viscous damping):
+//!
+//! ```text
+//! M(q)q̈ + c(q, q̇) + g(q) + D_q q̇ + K(q − θ) = 0          (1)
+//! B θ̈ + D_θ θ̇ + K(θ − q) = τ                              (2)
+//! ```
+//!
+//! | module | what | seed |
+//! | --- | --- | --- |
+//! | [`drives`] | [`ElasticDrives`]: B, K, D_q, D_θ per joint, from code or a TOML file | (1–2) |
+//! | [`state`] | [`ElasticState`]: the measured (q, θ, q̇, θ̇); q̈ and q⁽³⁾ from (1) | (1) |
+//! | [`gains`] | [`PdGains`], [`FlGains`] | (21), 001 "Feedback linearization" |
+//! | [`cancellation`] | [`GravityCancellation`] (12–13), [`CancellingPd`] (19–21) | Sects. 2–3 |
+//! | [`regulation`] | the motor-PD baselines: [`MotorPd`], [`PdConstantGravity`], [`PdOnlineGravity`], [`PdQuasiStatic`] | 001 "Regulation" |
+//! | [`tracking`] | [`FeedbackLinearization`], [`Feedforward`], [`LinearTracking`] | 001 "Trajectory tracking" |
+//!
+//! Every controller is built once (it owns its workspace) and its `compute` neither allocates
+//! nor panics; non-finite or mis-sized inputs return an error instead of a torque, and a
+//! torque is never NaN/inf.
+
+pub mod cancellation;
+pub mod drives;
+pub mod gains;
+pub mod regulation;
+pub mod state;
+pub mod tracking;
+
+pub use cancellation::{CancellingPd, GravityCancellation};
+pub use drives::ElasticDrives;
+pub use gains::{FlGains, PdGains};
+pub use regulation::{
+    MotorPd, PdConstantGravity, PdOnlineGravity, PdQuasiStatic, QuasiStaticOptions,
+};
+pub use state::ElasticState;
+pub use tracking::{
+    FeedbackLinearization, Feedforward, FeedforwardOutput, LinearTracking, Reference,
+};
