@@ -22,6 +22,8 @@
 //! | 002 "Dynamic inversion", "Dynamic extension" | (θ_d, θ̇_d, τ_d) along (q_d, k_d); τ̈_k = u_k | [`variable_stiffness::inversion`]: [`VsFeedforward`], [`DynamicExtension`] |
 //! | 002 "Antagonistic VS devices" | (p, s) devices: Palli, Migliore, VSA cubic; linearization in (p, s) | [`variable_stiffness::devices`], [`variable_stiffness::antagonistic_fl`]: [`AntagonisticFl`] |
 //!
+//! | 001 "Trajectory tracking" (q_d with four derivatives) | references: rest-to-rest (degree 9), sums of sines, waypoints, steps | [`trajectory`]: [`RestToRest`], [`Sines`], [`Waypoints`], [`Steps`], [`ReferenceTrajectory`] |
+//!
 //! Shared pieces: [`law`] (the common controller traits [`ElasticLaw`], [`AntagonisticLaw`],
 //! [`VariableStiffnessLaw`] and their [`Command`]), [`jet`] (truncated Taylor arithmetic for
 //! the characteristics), [`joints`] (per-joint transmission parameters), [`linalg`],
@@ -40,6 +42,7 @@ pub mod joints;
 pub mod law;
 pub mod linalg;
 pub mod nonlinear;
+pub mod trajectory;
 pub mod transmission;
 pub mod variable_stiffness;
 
@@ -59,6 +62,10 @@ pub use jet::{Jet, Real};
 pub use joints::{NonlinearJoints, SharedTransmission, TransmissionJoints, VsaJoints};
 pub use law::{AntagonisticLaw, Command, ElasticLaw, VariableStiffnessLaw};
 pub use nonlinear::NonlinearCancellation;
+pub use trajectory::{
+    Constant, ReferenceSample, ReferenceTrajectory, RestToRest, SineTerm, Sines, Steps, Trajectory,
+    Waypoints,
+};
 pub use transmission::{
     Characteristic, Cubic, Linear, Transmission, TransmissionEval, VsaII, newton_deformation,
     solve_deformation,
