@@ -172,6 +172,38 @@ pub trait VariableStiffnessLaw {
     fn reset(&mut self) {}
 }
 
+macro_rules! forward_law {
+    ($tr:ident, $state:ident, $($extra:ident: $ty:ty),* ; $($m:ident),*) => {
+        impl<L: $tr + ?Sized> $tr for Box<L> {
+            fn kind(&self) -> &'static str {
+                (**self).kind()
+            }
+            fn nv(&self) -> usize {
+                (**self).nv()
+            }
+            $(fn $m(&self) -> usize {
+                (**self).$m()
+            })*
+            fn compute_into(&mut self, s: &$state<'_>, $($extra: $ty),*) -> Result<()> {
+                (**self).compute_into(s, $($extra),*)
+            }
+            fn reset(&mut self) {
+                (**self).reset();
+            }
+        }
+    };
+}
+
+forward_law!(ElasticLaw, ElasticState, cmd: &Command<'_>, tau: &mut [f64];);
+forward_law!(AntagonisticLaw, AntagonisticState, cmd: &Command<'_>, tau: &mut [f64]; motors);
+forward_law!(
+    VariableStiffnessLaw,
+    VsState,
+    r: &VsReference<'_>,
+    tau: &mut [f64],
+    stiffness_input: &mut [f64];
+);
+
 /// Copies a law's output into the caller's buffer, checking its size.
 fn write(out: &mut [f64], v: &DVector<f64>) -> Result<()> {
     if out.len() != v.len() {

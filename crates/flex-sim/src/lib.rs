@@ -4,6 +4,11 @@
 //! * module [`rk4`]: the [`Plant`] / [`Controller`] traits, the allocation-free fixed-step RK4
 //!   integrator [`Rk4`] with continuous or sampled (zero-order-hold) control, the run drivers
 //!   [`Sim`] and [`TwinSim`] (the gravity-loaded plant beside its gravity-free twin, DESIGN §5);
+//! * module [`laws`]: any flex-ctrl law as a [`Controller`] — [`LawController`] (elastic and
+//!   nonlinear joints), [`AntagonisticLawController`], [`VsLawController`] — plus the open-loop
+//!   [`SignalController`] and [`TrajectoryLog`];
+//! * module [`plants`]: [`JointPlant`] (the elastic, nonlinear and antagonistic plants) and
+//!   [`VariableStiffnessPlant`];
 //! * module [`sink`]: where results go — the [`Sink`] trait, [`MemorySink`], [`NullSink`], [`TeeSink`];
 //! * module [`mcap_sink`]: [`McapSink`], the crash-tolerant MCAP writer of DESIGN §6, and the readers
 //!   [`read_mcap`] / [`read_mcap_lenient`];
@@ -12,6 +17,7 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod laws;
 pub mod mcap_sink;
 pub mod plants;
 pub mod rk4;
@@ -19,12 +25,17 @@ pub mod scenarios;
 pub mod sink;
 
 pub use error::{Result, SimError};
+pub use laws::{
+    AntagonisticLawController, BoxedTrajectory, LawController, SignalController, TrajectoryLog,
+    VsLawController,
+};
 pub use mcap_sink::{
     McapCompression, McapLog, McapOptions, McapSink, read_mcap, read_mcap_lenient,
 };
 pub use plants::{
-    AntagonisticMotors, AntagonisticPlant, ElasticPlant, MotorParams, NonlinearPlant,
-    SharedTransmission, StiffnessModel, VariableStiffnessPlant, without_gravity,
+    AntagonisticMotors, AntagonisticPlant, ElasticPlant, JointPlant, LinearSprings, MotorParams,
+    NonlinearPlant, SharedTransmission, Springs, StiffnessModel, TransmissionSprings,
+    VariableStiffnessPlant, without_gravity,
 };
 pub use rk4::{
     ControlMode, Controller, FnController, Plant, ReferenceSignal, Rk4, RunStats, Sim, TwinSim,

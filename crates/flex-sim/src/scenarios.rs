@@ -9,18 +9,19 @@
 use std::f64::consts::PI;
 
 use flex_ctrl::{
-    CancellingPd, ElasticDrives, ElasticState, FeedbackLinearization, Feedforward, FlGains,
-    GravityCancellation, MotorPd, PdConstantGravity, PdGains, PdOnlineGravity, PdQuasiStatic,
-    Reference,
+    CancellingPd, Command, Constant, ElasticDrives, ElasticLaw, ElasticState,
+    FeedbackLinearization, Feedforward, FlGains, GravityCancellation, MotorPd, PdConstantGravity,
+    PdGains, PdOnlineGravity, PdQuasiStatic, Sines, Trajectory,
 };
 use flex_dyn::{Data, Model, gravity, samples};
 
 use crate::error::{Result, SimError};
+use crate::laws::{LawController, SignalController, TrajectoryLog};
 use crate::plants::{ElasticPlant, without_gravity};
 
 mod flexible;
-use crate::rk4::{ControlMode, Controller, ReferenceSignal, Sim, TwinSim};
-use crate::sink::{Meta, SampleDims, SampleMut, Sink};
+use crate::rk4::{ControlMode, Controller, Sim, TwinSim};
+use crate::sink::{Meta, Sink};
 
 /// A scenario's name, one-line description and defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -320,29 +321,6 @@ where
     }
 }
 
-fn elastic_view(x: &[f64], n: usize) -> Result<ElasticState<'_>> {
-    let p = |k: usize| {
-        x.get(k * n..(k + 1) * n)
-            .ok_or(SimError::DimensionMismatch {
-                what: "state",
-                expected: 4 * n,
-                got: x.len(),
-            })
-    };
-    Ok(ElasticState {
-        q: p(0)?,
-        theta: p(1)?,
-        dq: p(2)?,
-        dtheta: p(3)?,
-    })
-}
-
-fn copy_out(u: &mut [f64], v: &[f64]) {
-    for (a, b) in u.iter_mut().zip(v) {
-        *a = *b;
-    }
-}
-
 impl<F> Controller for ElasticFeedback<F>
 where
     F: FnMut(f64, &ElasticState<'_>, &mut [f64]) -> Result<()>,
@@ -352,33 +330,8 @@ where
     }
 
     fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
-        let s = elastic_view(x, self.n)?;
+        let s = ElasticState::from_flat(x, self.n)?;
         (self.law)(t, &s, u)
-    }
-}
-
-/// A reference signal from a closure filling q_d and q̇_d.
-struct RefSignal<F> {
-    n: usize,
-    f: F,
-}
-
-impl<F> ReferenceSignal for RefSignal<F>
-where
-    F: FnMut(f64, &mut [f64], &mut [f64]) + Send,
-{
-    fn dims(&self) -> SampleDims {
-        SampleDims {
-            q: self.n,
-            theta: 0,
-            tau: 0,
-            stiffness: 0,
-        }
-    }
-
-    fn sample(&mut self, t: f64, out: SampleMut<'_>) -> Result<()> {
-        (self.f)(t, out.q, out.dq);
-        Ok(())
     }
 }
 
@@ -426,6 +379,52 @@ fn single_link(k: f64) -> Result<(Model, Model, ElasticDrives)> {
     Ok((model, free, drives))
 }
 
+/// τ = g(q) + τ₀: link-side gravity compensation only (Fig. 1 of 000_daacad520e10b47d.txt,
+/// dashed), the naive law that `elastic-cancel-link-gravity` shows to be insufficient.
+#[derive(Debug, Clone)]
+struct LinkGravityOnly {
+    model: Model,
+    data: Data,
+}
+
+impl ElasticLaw for LinkGravityOnly {
+    fn kind(&self) -> &'static str {
+        "link_gravity_compensation"
+    }
+
+    fn nv(&self) -> usize {
+        self.model.nv()
+    }
+
+    fn compute_into(
+        &mut self,
+        s: &ElasticState<'_>,
+        cmd: &Command<'_>,
+        tau: &mut [f64],
+    ) -> flex_ctrl::Result<()> {
+        let g = gravity(&self.model, &mut self.data, s.q)?;
+        for (t, g) in tau.iter_mut().zip(g.iter()) {
+            *t = *g;
+        }
+        if let Some(tau0) = cmd.tau0 {
+            for (t, t0) in tau.iter_mut().zip(tau0) {
+                *t += t0;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// τ₀ = sin(0.1πt) of Sect. 2.1, as a trajectory (value only).
+fn sect_2_1_input(n: usize) -> Result<Sines> {
+    Ok(Sines::single(
+        &vec![0.0; n],
+        &vec![1.0; n],
+        &vec![0.1 * PI; n],
+        &vec![0.0; n],
+    )?)
+}
+
 fn elastic_cancel(
     cfg: &Config,
     link_gravity_only: bool,
@@ -433,26 +432,17 @@ fn elastic_cancel(
     progress: Progress<'_>,
 ) -> Result<Summary> {
     let (model, free, drives) = single_link(100.0)?;
-    let tau0 = |t: f64| (0.1 * PI * t).sin();
-    let mut law = GravityCancellation::new(&model, &drives)?;
-    let mut data = Data::new(&model);
-    let gmodel = model.clone();
-    let robot_ctrl = ElasticFeedback::new(1, move |t, s: &ElasticState<'_>, u: &mut [f64]| {
-        if link_gravity_only {
-            let g = gravity(&gmodel, &mut data, s.q)?;
-            for (ui, gi) in u.iter_mut().zip(g.iter()) {
-                *ui = gi + tau0(t);
-            }
-        } else {
-            let tau = law.compute(s, &[tau0(t)])?;
-            copy_out(u, tau.as_slice());
-        }
-        Ok(())
-    });
-    let twin_ctrl = ElasticFeedback::new(1, move |t, _s: &ElasticState<'_>, u: &mut [f64]| {
-        u.fill(tau0(t));
-        Ok(())
-    });
+    let tau0 = sect_2_1_input(1)?;
+    let law: Box<dyn ElasticLaw + Send> = if link_gravity_only {
+        Box::new(LinkGravityOnly {
+            model: model.clone(),
+            data: Data::new(&model),
+        })
+    } else {
+        Box::new(GravityCancellation::new(&model, &drives)?)
+    };
+    let robot_ctrl = LawController::new(law).with_tau0(tau0.clone())?;
+    let twin_ctrl = SignalController::new(tau0);
     let x0 = [0.0; 4];
     let robot = Sim::new(
         ElasticPlant::new(&model, &drives)?,
@@ -501,9 +491,6 @@ fn meta(cfg: &Config, model: &Model) -> Meta {
         .with_extra("mode", format!("{:?}", cfg.mode))
         .with_extra("duration", format!("{}", cfg.duration))
 }
-
-/// A regulation law on the elastic state, boxed (the `elastic-pd*` scenarios pick one).
-type Regulate = Box<dyn FnMut(&ElasticState<'_>, &mut [f64]) -> Result<()> + Send>;
 
 /// Which regulator the robot runs in an `elastic-pd*` scenario.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -558,45 +545,15 @@ fn elastic_pd(
     let q_d = [PI / 2.0];
     let gains = PdGains::uniform(1, 100.0, 80.0)?;
     let mut out = [0.0];
-    let mut regulator: Regulate = match which {
-        Regulator::Cancelling => {
-            let mut law = CancellingPd::new(&model, &drives, &gains, &q_d)?;
-            Box::new(move |s, u| {
-                copy_out(u, law.compute(s)?.as_slice());
-                Ok(())
-            })
-        }
-        Regulator::Constant => {
-            let mut law = PdConstantGravity::new(&model, &drives, &gains, &q_d)?;
-            Box::new(move |s, u| {
-                copy_out(u, law.compute(s)?.as_slice());
-                Ok(())
-            })
-        }
-        Regulator::Online => {
-            let mut law = PdOnlineGravity::new(&model, &drives, &gains, &q_d)?;
-            Box::new(move |s, u| {
-                copy_out(u, law.compute(s)?.as_slice());
-                Ok(())
-            })
-        }
-        Regulator::QuasiStatic => {
-            let mut law = PdQuasiStatic::new(&model, &drives, &gains, &q_d)?;
-            Box::new(move |s, u| {
-                copy_out(u, law.compute(s)?.as_slice());
-                Ok(())
-            })
-        }
+    let law: Box<dyn ElasticLaw + Send> = match which {
+        Regulator::Cancelling => Box::new(CancellingPd::new(&model, &drives, &gains, &q_d)?),
+        Regulator::Constant => Box::new(PdConstantGravity::new(&model, &drives, &gains, &q_d)?),
+        Regulator::Online => Box::new(PdOnlineGravity::new(&model, &drives, &gains, &q_d)?),
+        Regulator::QuasiStatic => Box::new(PdQuasiStatic::new(&model, &drives, &gains, &q_d)?),
     };
-    let robot_ctrl = ElasticFeedback::new(1, move |_t, s: &ElasticState<'_>, u: &mut [f64]| {
-        regulator(s, u)
-    });
+    let robot_ctrl = LawController::new(law);
     // The gravity-free twin under the plain motor PD τ₀ = k_P(q_d − θ₀) − k_D θ̇₀.
-    let mut twin_law = MotorPd::new(&free, &drives, &gains, &q_d)?;
-    let twin_ctrl = ElasticFeedback::new(1, move |_t, s: &ElasticState<'_>, u: &mut [f64]| {
-        copy_out(u, twin_law.compute(s)?.as_slice());
-        Ok(())
-    });
+    let twin_ctrl = LawController::new(MotorPd::new(&free, &drives, &gains, &q_d)?);
     let x0 = [0.0; 4];
     let robot = Sim::new(
         ElasticPlant::new(&model, &drives)?,
@@ -605,13 +562,7 @@ fn elastic_pd(
         cfg.dt,
         cfg.mode,
     )?
-    .with_reference(Box::new(RefSignal {
-        n: 1,
-        f: move |_t: f64, q: &mut [f64], dq: &mut [f64]| {
-            q.fill(PI / 2.0);
-            dq.fill(0.0);
-        },
-    }));
+    .with_reference(Box::new(TrajectoryLog::new(Constant::new(&q_d)?)));
     let twin = Sim::new(
         ElasticPlant::new(&free, &drives)?,
         twin_ctrl,
@@ -662,58 +613,6 @@ fn elastic_pd(
     })
 }
 
-/// Reference q_d(t) with four derivatives: per joint a_i sin(w_i t + p_i) + c_i.
-#[derive(Debug, Clone)]
-struct SineReference {
-    amp: Vec<f64>,
-    w: Vec<f64>,
-    phase: Vec<f64>,
-    offset: Vec<f64>,
-    buf: [Vec<f64>; 5],
-}
-
-impl SineReference {
-    fn new(amp: Vec<f64>, w: Vec<f64>, phase: Vec<f64>, offset: Vec<f64>) -> Self {
-        let n = amp.len();
-        Self {
-            amp,
-            w,
-            phase,
-            offset,
-            buf: [
-                vec![0.0; n],
-                vec![0.0; n],
-                vec![0.0; n],
-                vec![0.0; n],
-                vec![0.0; n],
-            ],
-        }
-    }
-
-    fn fill(&mut self, t: f64) {
-        for (k, b) in self.buf.iter_mut().enumerate() {
-            for (i, v) in b.iter_mut().enumerate() {
-                let g = |x: &[f64]| x.get(i).copied().unwrap_or(0.0);
-                let w = g(&self.w);
-                let arg = w * t + g(&self.phase) + k as f64 * PI / 2.0;
-                *v = g(&self.amp) * w.powi(k as i32) * arg.sin()
-                    + if k == 0 { g(&self.offset) } else { 0.0 };
-            }
-        }
-    }
-
-    fn reference(&self) -> Reference<'_> {
-        let [q, dq, ddq, d3q, d4q] = &self.buf;
-        Reference {
-            q,
-            dq,
-            ddq,
-            d3q,
-            d4q,
-        }
-    }
-}
-
 /// Drive a tracking run: robot under `fl` along `reference`; returns the figures.
 #[allow(clippy::too_many_arguments)] // a private helper of two scenarios
 fn tracking_run(
@@ -721,21 +620,15 @@ fn tracking_run(
     model: &Model,
     drives: &ElasticDrives,
     lambda: f64,
-    reference: SineReference,
+    reference: &Sines,
     x0: Vec<f64>,
     transient: f64,
     sink: &mut dyn Sink,
     progress: Progress<'_>,
 ) -> Result<(f64, f64, f64, u64, f64)> {
     let n = model.nv();
-    let mut fl = FeedbackLinearization::new(model, drives, &FlGains::from_pole(n, lambda)?)?;
-    let mut r_ctrl = reference.clone();
-    let robot_ctrl = ElasticFeedback::new(n, move |t, s: &ElasticState<'_>, u: &mut [f64]| {
-        r_ctrl.fill(t);
-        copy_out(u, fl.compute(s, &r_ctrl.reference())?.as_slice());
-        Ok(())
-    });
-    let mut r_log = reference.clone();
+    let fl = FeedbackLinearization::new(model, drives, &FlGains::from_pole(n, lambda)?)?;
+    let robot_ctrl = LawController::new(fl).with_reference(reference.clone())?;
     let mut sim = Sim::new(
         ElasticPlant::new(model, drives)?,
         robot_ctrl,
@@ -743,26 +636,19 @@ fn tracking_run(
         cfg.dt,
         cfg.mode,
     )?
-    .with_reference(Box::new(RefSignal {
-        n,
-        f: move |t: f64, q: &mut [f64], dq: &mut [f64]| {
-            r_log.fill(t);
-            copy_out(q, &r_log.buf[0]);
-            copy_out(dq, &r_log.buf[1]);
-        },
-    }));
+    .with_reference(Box::new(TrajectoryLog::new(reference.clone())));
     sink.begin(&meta(cfg, model))?;
-    let mut r_err = reference;
+    let mut r_err = flex_ctrl::ReferenceSample::new(n);
     let (mut initial, mut after, mut last_second) = (0.0f64, 0.0f64, 0.0f64);
     let mut k = 0u64;
     let t_end = cfg.duration;
     let stats = sim.run_with_hook(cfg.duration, cfg.log_every, sink, |s| {
         let t = s.t();
-        r_err.fill(t);
+        reference.sample_into(t, &mut r_err)?;
         let e = s
             .state()
             .iter()
-            .zip(&r_err.buf[0])
+            .zip(r_err.derivative(0))
             .fold(0.0f64, |m, (q, qd)| m.max((q - qd).abs()));
         if k == 0 {
             initial = e;
@@ -783,21 +669,27 @@ fn tracking_run(
     Ok((initial, after, last_second, stats.steps, stats.t_end))
 }
 
+/// The reference of `elastic-fl` and `vsa-fl`: q_d = c + a sin(ω t + φ) per joint on the
+/// planar two-link arm.
+pub(crate) fn two_link_reference() -> Result<Sines> {
+    Ok(Sines::single(
+        &[-0.5, 0.8],
+        &[0.5, 0.4],
+        &[1.0, 1.5],
+        &[0.0, 1.0],
+    )?)
+}
+
 fn elastic_fl(cfg: &Config, sink: &mut dyn Sink, progress: Progress<'_>) -> Result<Summary> {
     // The planar two-link elastic arm: samples::planar_two_link() (0.5 m, 1 kg links in a
     // vertical plane) with B = 0.05 kg·m², K = 200 N·m/rad per joint, no damping.
     let model = samples::planar_two_link();
     let drives = ElasticDrives::uniform(2, 0.05, 200.0, 0.0, 0.0)?;
-    let reference = SineReference::new(
-        vec![0.5, 0.4],
-        vec![1.0, 1.5],
-        vec![0.0, 1.0],
-        vec![-0.5, 0.8],
-    );
+    let reference = two_link_reference()?;
     // Start at rest, 0.1 rad away from q_d(0), with the springs statically loaded.
-    let mut r0 = reference.clone();
-    r0.fill(0.0);
-    let q0: Vec<f64> = r0.buf[0]
+    let r0 = reference.sample(0.0)?;
+    let q0: Vec<f64> = r0
+        .derivative(0)
         .iter()
         .zip([0.1, -0.1])
         .map(|(q, e)| q + e)
@@ -810,7 +702,7 @@ fn elastic_fl(cfg: &Config, sink: &mut dyn Sink, progress: Progress<'_>) -> Resu
         .collect();
     let x0 = [q0, th0, vec![0.0; 2], vec![0.0; 2]].concat();
     let (initial, _after, last, steps, t_end) = tracking_run(
-        cfg, &model, &drives, 10.0, reference, x0, 0.0, sink, progress,
+        cfg, &model, &drives, 10.0, &reference, x0, 0.0, sink, progress,
     )?;
     Ok(Summary {
         scenario: cfg.name.to_string(),
@@ -834,25 +726,20 @@ fn panda_elastic_fl(cfg: &Config, sink: &mut dyn Sink, progress: Progress<'_>) -
     let n = model.nv();
     let drives = ElasticDrives::uniform(n, 0.5, 5000.0, 0.0, 0.0)?;
     let home = [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8];
-    let reference = SineReference::new(
-        vec![0.3; n],
-        vec![2.0 * PI * 0.25; n],
-        (0..n).map(|i| i as f64).collect(),
-        home.to_vec(),
-    );
-    let mut r0 = reference.clone();
-    r0.fill(0.0);
+    let phase: Vec<f64> = (0..n).map(|i| i as f64).collect();
+    let reference = Sines::single(&home, &vec![0.3; n], &vec![2.0 * PI * 0.25; n], &phase)?;
+    let r0 = reference.sample(0.0)?;
     let mut ff = Feedforward::new(&model, &drives)?;
-    let nominal = ff.compute(&r0.reference())?;
+    let nominal = ff.compute(&r0.view())?;
     let x0 = [
-        r0.buf[0].clone(),
-        nominal.theta.as_slice().to_vec(),
-        r0.buf[1].clone(),
-        nominal.dtheta.as_slice().to_vec(),
+        r0.derivative(0),
+        nominal.theta.as_slice(),
+        r0.derivative(1),
+        nominal.dtheta.as_slice(),
     ]
     .concat();
     let (initial, after, _last, steps, t_end) = tracking_run(
-        cfg, &model, &drives, 20.0, reference, x0, 0.5, sink, progress,
+        cfg, &model, &drives, 20.0, &reference, x0, 0.5, sink, progress,
     )?;
     Ok(Summary {
         scenario: cfg.name.to_string(),

@@ -32,6 +32,36 @@ pub struct VsState<'a> {
     pub dk: &'a [f64],
 }
 
+impl<'a> VsState<'a> {
+    /// Views the flat state of the simulator's variable-stiffness plant,
+    /// x = (q, θ, q̇, θ̇, k, k̇) (6n entries, in that order), without copying.
+    ///
+    /// # Errors
+    /// [`CtrlError::DimensionMismatch`] unless `x.len() == 6n`.
+    pub fn from_flat(x: &'a [f64], n: usize) -> Result<Self> {
+        if x.len() != 6 * n {
+            return Err(CtrlError::DimensionMismatch {
+                what: "flat variable-stiffness state (q, theta, dq, dtheta, k, dk)",
+                expected: 6 * n,
+                got: x.len(),
+            });
+        }
+        let (q, rest) = x.split_at(n);
+        let (theta, rest) = rest.split_at(n);
+        let (dq, rest) = rest.split_at(n);
+        let (dtheta, rest) = rest.split_at(n);
+        let (k, dk) = rest.split_at(n);
+        Ok(Self {
+            q,
+            dq,
+            theta,
+            dtheta,
+            k,
+            dk,
+        })
+    }
+}
+
 impl VsState<'_> {
     /// Check sizes and finiteness of the six vectors.
     ///

@@ -5,20 +5,23 @@ use std::f64::consts::PI;
 use std::sync::Arc;
 
 use flex_ctrl::{
-    AntagonisticConstantCancellation, AntagonisticState, ConstantAntagonisticDrives, ConstantGain,
-    Cubic, DirectStiffness, ElasticState, Linear, NonlinearCancellation, NonlinearJoints,
-    StiffnessDynamics, Transmission, VariableStiffnessFl, VsGains, VsReference, VsState,
-    VsaCancellation, VsaII, VsaJoints,
+    AntagonisticConstantCancellation, ConstantAntagonisticDrives, ConstantGain, Cubic,
+    DirectStiffness, Linear, NonlinearCancellation, NonlinearJoints, ReferenceSample, Sines, Steps,
+    StiffnessDynamics, Trajectory, Transmission, VariableStiffnessFl, VsGains, VsaCancellation,
+    VsaII, VsaJoints,
 };
 use flex_dyn::{Data, gravity, samples};
 
-use super::{Config, ElasticFeedback, Progress, RefSignal, SineReference, Summary, copy_out, meta};
-use crate::error::{Result, SimError};
+use super::{Config, Progress, Summary, meta, sect_2_1_input, two_link_reference};
+use crate::error::Result;
+use crate::laws::{
+    AntagonisticLawController, LawController, SignalController, TrajectoryLog, VsLawController,
+};
 use crate::plants::{
     AntagonisticMotors, AntagonisticPlant, MotorParams, NonlinearPlant, SharedTransmission,
     VariableStiffnessPlant, without_gravity,
 };
-use crate::rk4::{Controller, Sim, TwinSim};
+use crate::rk4::{Sim, TwinSim};
 use crate::sink::{NullSink, Sink};
 
 /// Sect. 2.1 data shared by Sects. 4–6: B = 50, D_θ = 1, D_q = 0.1 [N·mm units].
@@ -41,16 +44,10 @@ pub(super) fn cubic_cancel(
         d_theta: vec![D_THETA],
         d_q: vec![D_Q],
     };
-    let tau0 = |t: f64| (0.1 * PI * t).sin();
-    let mut law = NonlinearCancellation::new(&model, &joints)?;
-    let robot_ctrl = ElasticFeedback::new(1, move |t, s: &ElasticState<'_>, u: &mut [f64]| {
-        copy_out(u, law.compute(s, &[tau0(t)])?.as_slice());
-        Ok(())
-    });
-    let twin_ctrl = ElasticFeedback::new(1, move |t, _s: &ElasticState<'_>, u: &mut [f64]| {
-        u.fill(tau0(t));
-        Ok(())
-    });
+    let tau0 = sect_2_1_input(1)?;
+    let robot_ctrl =
+        LawController::new(NonlinearCancellation::new(&model, &joints)?).with_tau0(tau0.clone())?;
+    let twin_ctrl = SignalController::new(tau0);
     let x0 = [0.0; 4];
     let robot = Sim::new(
         NonlinearPlant::new(&model, vec![shared.clone()], motors.clone())?,
@@ -80,58 +77,20 @@ pub(super) fn cubic_cancel(
     })
 }
 
-/// A controller on the antagonistic state x = (q, θ₁, θ₂, q̇, θ̇₁, θ̇₂) of an
-/// [`AntagonisticPlant`].
-struct AntagonisticFeedback<F> {
-    n: usize,
-    law: F,
-}
-
-impl<F> Controller for AntagonisticFeedback<F>
-where
-    F: FnMut(f64, &AntagonisticState<'_>, &mut [f64]) -> Result<()>,
-{
-    fn input_dim(&self) -> usize {
-        2 * self.n
-    }
-
-    fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
-        let n = self.n;
-        let get = |a: usize, b: usize| {
-            x.get(a..b).ok_or(SimError::DimensionMismatch {
-                what: "state",
-                expected: 6 * n,
-                got: x.len(),
-            })
-        };
-        let s = AntagonisticState {
-            q: get(0, n)?,
-            theta: get(n, 3 * n)?,
-            dq: get(3 * n, 4 * n)?,
-            dtheta: get(4 * n, 6 * n)?,
-        };
-        (self.law)(t, &s, u)
-    }
-}
-
 /// The bang-bang inputs of Sect. 5.1 around the pre-charge torque τ_p:
 /// τ₁₀ = τ_p + a(t) + b(t), τ₂₀ = −τ_p + a(t) − b(t), a = ±1 on [0, 5) s, b = ±1 on [5, 10) s.
-fn bang_bang(t: f64, tau_p: f64) -> [f64; 2] {
-    let a = if t < 2.5 {
-        1.0
-    } else if t < 5.0 {
-        -1.0
-    } else {
-        0.0
-    };
-    let b = if (5.0..7.5).contains(&t) {
-        1.0
-    } else if (7.5..10.0).contains(&t) {
-        -1.0
-    } else {
-        0.0
-    };
-    [tau_p + a + b, -tau_p + a - b]
+fn bang_bang(tau_p: f64) -> Result<Steps> {
+    let value = |a: f64, b: f64| vec![tau_p + a + b, -tau_p + a - b];
+    Ok(Steps::new(
+        vec![
+            value(1.0, 0.0),
+            value(-1.0, 0.0),
+            value(0.0, 1.0),
+            value(0.0, -1.0),
+            value(0.0, 0.0),
+        ],
+        &[0.0, 2.5, 5.0, 7.5, 10.0],
+    )?)
 }
 
 /// Sects. 5.1/5.2: a single link driven by two antagonistic motors with transmission `t`,
@@ -154,22 +113,10 @@ pub(super) fn vsa_cancel<T: Transmission + Send + Sync + Copy + 'static>(
     };
     // τ_p holds the pre-charge at rest: φ₁ = −θ_p, φ₂ = +θ_p, motor i needs −τ_e(φᵢ).
     let tau_p = t.torque(theta_p)?;
-    let mut law = VsaCancellation::new(&model, &joints)?;
-    let robot_ctrl = AntagonisticFeedback {
-        n: 1,
-        law: move |time: f64, s: &AntagonisticState<'_>, u: &mut [f64]| {
-            let tau = law.compute(s, &bang_bang(time, tau_p))?;
-            copy_out(u, tau.as_slice());
-            Ok(())
-        },
-    };
-    let twin_ctrl = AntagonisticFeedback {
-        n: 1,
-        law: move |time: f64, _s: &AntagonisticState<'_>, u: &mut [f64]| {
-            copy_out(u, &bang_bang(time, tau_p));
-            Ok(())
-        },
-    };
+    let inputs = bang_bang(tau_p)?;
+    let robot_ctrl = AntagonisticLawController::new(VsaCancellation::new(&model, &joints)?)
+        .with_tau0(inputs.clone())?;
+    let twin_ctrl = SignalController::new(inputs);
     let x0 = [0.0, theta_p, -theta_p, 0.0, 0.0, 0.0];
     let plant = |m| {
         AntagonisticPlant::new(
@@ -185,9 +132,13 @@ pub(super) fn vsa_cancel<T: Transmission + Send + Sync + Copy + 'static>(
     let mut max_sigma = 0.0f64;
     let mut sigma_err = Ok(());
     let sigma = |x: &[f64]| -> Result<f64> {
-        let q = x.first().copied().unwrap_or(0.0);
-        let t1 = x.get(1).copied().unwrap_or(0.0);
-        let t2 = x.get(2).copied().unwrap_or(0.0);
+        let [q, t1, t2, ..] = x else {
+            return Err(crate::SimError::DimensionMismatch {
+                what: "state",
+                expected: 6,
+                got: x.len(),
+            });
+        };
         Ok(t.stiffness(q - t1)? + t.stiffness(q - t2)?)
     };
     let (max_err, steps, t_end) =
@@ -257,25 +208,11 @@ pub(super) fn antagonistic_cancel(
         D_Q,
         (D_THETA, D_THETA),
     )?;
-    let mut law = AntagonisticConstantCancellation::new(&model, &drives, &alpha)?;
-    let tau0 = |t: f64| {
-        let s = (2.0 * PI * t).sin();
-        [s, s]
-    };
-    let robot_ctrl = AntagonisticFeedback {
-        n: 1,
-        law: move |t: f64, s: &AntagonisticState<'_>, u: &mut [f64]| {
-            copy_out(u, law.compute(s, &tau0(t))?.as_slice());
-            Ok(())
-        },
-    };
-    let twin_ctrl = AntagonisticFeedback {
-        n: 1,
-        law: move |t: f64, _s: &AntagonisticState<'_>, u: &mut [f64]| {
-            copy_out(u, &tau0(t));
-            Ok(())
-        },
-    };
+    // τ₁₀ = τ₂₀ = sin 2πt.
+    let tau0 = Sines::single(&[0.0; 2], &[1.0; 2], &[2.0 * PI; 2], &[0.0; 2])?;
+    let law = AntagonisticConstantCancellation::new(&model, &drives, &alpha)?;
+    let robot_ctrl = AntagonisticLawController::new(law).with_tau0(tau0.clone())?;
+    let twin_ctrl = SignalController::new(tau0);
     let lin = |k: f64| -> Result<SharedTransmission> { Ok(Arc::new(Linear::new(k)?)) };
     let motors = AntagonisticMotors {
         b: [vec![B], vec![B]],
@@ -299,16 +236,21 @@ pub(super) fn antagonistic_cancel(
     )?;
     let mut ts = TwinSim::new(robot, twin)?;
     sink.begin(&meta(cfg, &model).with_extra("alpha", format!("{alpha:?}")))?;
+    // y = α₁θ₁ + α₂θ₂ (50); the state is (q, θ₁, θ₂, q̇, θ̇₁, θ̇₂).
+    let motors = |x: &[f64]| match x {
+        [_, t1, t2, ..] => [*t1, *t2],
+        _ => [f64::NAN; 2],
+    };
     let y = |x: &[f64]| {
-        alpha[0] * x.get(1).copied().unwrap_or(0.0) + alpha[1] * x.get(2).copied().unwrap_or(0.0)
+        let [t1, t2] = motors(x);
+        alpha[0] * t1 + alpha[1] * t2
     };
     let mut max_y = 0.0f64;
     let mut max_motor = 0.0f64;
     let (max_err, steps, t_end) = super::run_twin(cfg, &mut ts, 1, sink, progress, |_, r, tw| {
         max_y = max_y.max((y(r) - y(tw)).abs());
-        for i in 1..3 {
-            let d = r.get(i).copied().unwrap_or(0.0) - tw.get(i).copied().unwrap_or(0.0);
-            max_motor = max_motor.max(d.abs());
+        for (a, b) in motors(r).iter().zip(motors(tw)) {
+            max_motor = max_motor.max((a - b).abs());
         }
     })?;
     Ok(Summary {
@@ -329,23 +271,13 @@ pub(super) fn antagonistic_cancel(
 }
 
 /// The stiffness reference of `vsa-fl`: k_d(t) = k₀ + a sin(ω t) per joint.
-fn stiffness_reference(t: f64, out: &mut [[f64; 2]; 3]) {
-    const K0: [f64; 2] = [60.0, 40.0];
-    const A: [f64; 2] = [20.0, 10.0];
-    const W: [f64; 2] = [1.0, 2.0];
-    let [k, dk, ddk] = out;
-    for ((((k, dk), ddk), (k0, a)), w) in k
-        .iter_mut()
-        .zip(dk.iter_mut())
-        .zip(ddk.iter_mut())
-        .zip(K0.iter().zip(A))
-        .zip(W)
-    {
-        let (s, c) = (w * t).sin_cos();
-        *k = k0 + a * s;
-        *dk = a * w * c;
-        *ddk = -a * w * w * s;
-    }
+fn stiffness_reference() -> Result<Sines> {
+    Ok(Sines::single(
+        &[60.0, 40.0],
+        &[20.0, 10.0],
+        &[1.0, 2.0],
+        &[0.0, 0.0],
+    )?)
 }
 
 /// One `vsa-fl` run with stiffness model `model_kind`: returns (max |q − q_d| and
@@ -359,49 +291,30 @@ fn vsa_fl_run<S: StiffnessDynamics + Send + Clone + 'static>(
     let model = samples::planar_two_link();
     let b = [0.05, 0.05];
     let gains = VsGains::from_poles(2, 10.0, 10.0)?;
-    let mut law = VariableStiffnessFl::new(&model, &b, stiffness.clone(), &gains)?;
-    let reference = SineReference::new(
-        vec![0.5, 0.4],
-        vec![1.0, 1.5],
-        vec![0.0, 1.0],
-        vec![-0.5, 0.8],
-    );
-    let mut r_ctrl = reference.clone();
-    let mut kd = [[0.0; 2]; 3];
-    let robot_ctrl = VsFeedback {
-        n: 2,
-        law: move |t: f64, s: &VsState<'_>, u: &mut [f64]| {
-            r_ctrl.fill(t);
-            stiffness_reference(t, &mut kd);
-            let r = VsReference {
-                link: r_ctrl.reference(),
-                k: &kd[0],
-                dk: &kd[1],
-                ddk: &kd[2],
-            };
-            let cmd = law.compute(s, &r)?;
-            let (tau, uk) = u.split_at_mut(2);
-            copy_out(tau, cmd.tau.as_slice());
-            copy_out(uk, cmd.stiffness_input.as_slice());
-            Ok(())
-        },
-    };
+    let law = VariableStiffnessFl::new(&model, &b, stiffness.clone(), &gains)?;
+    let reference = two_link_reference()?;
+    let k_ref = stiffness_reference()?;
+    let robot_ctrl = VsLawController::new(law, reference.clone(), k_ref.clone())?;
     // Start at rest 0.1 rad off the reference, springs statically loaded, k 10 % off k_d(0).
-    let mut r0 = reference.clone();
-    r0.fill(0.0);
-    let mut k0 = [[0.0; 2]; 3];
-    stiffness_reference(0.0, &mut k0);
-    let q0: Vec<f64> = r0.buf[0]
+    let r0 = reference.sample(0.0)?;
+    let k0 = k_ref.sample(0.0)?;
+    let q0: Vec<f64> = r0
+        .derivative(0)
         .iter()
         .zip([0.1, -0.1])
         .map(|(q, e)| q + e)
         .collect();
-    let k_init = [k0[0][0] * 1.1, k0[0][1] * 0.9];
+    let k_init: Vec<f64> = k0
+        .derivative(0)
+        .iter()
+        .zip([1.1, 0.9])
+        .map(|(k, f)| k * f)
+        .collect();
     let g = gravity(&model, &mut Data::new(&model), &q0)?.clone();
     let th0: Vec<f64> = q0
         .iter()
         .zip(g.iter())
-        .zip(k_init)
+        .zip(&k_init)
         .map(|((q, g), k)| q + g / k)
         .collect();
     let x0 = [
@@ -409,40 +322,36 @@ fn vsa_fl_run<S: StiffnessDynamics + Send + Clone + 'static>(
         th0,
         vec![0.0; 2],
         vec![0.0; 2],
-        k_init.to_vec(),
+        k_init,
         vec![0.0; 2],
     ]
     .concat();
     let plant = VariableStiffnessPlant::new(&model, &b, Box::new(stiffness))?;
-    let mut r_log = reference.clone();
-    let mut sim =
-        Sim::new(plant, robot_ctrl, &x0, cfg.dt, cfg.mode)?.with_reference(Box::new(RefSignal {
-            n: 2,
-            f: move |t: f64, q: &mut [f64], dq: &mut [f64]| {
-                r_log.fill(t);
-                copy_out(q, &r_log.buf[0]);
-                copy_out(dq, &r_log.buf[1]);
-            },
-        }));
-    let mut r_err = reference;
-    let mut kd_err = [[0.0; 2]; 3];
+    let mut sim = Sim::new(plant, robot_ctrl, &x0, cfg.dt, cfg.mode)?
+        .with_reference(Box::new(TrajectoryLog::new(reference.clone())));
+    let (mut r_err, mut kd_err) = (ReferenceSample::new(2), ReferenceSample::new(2));
     let (mut last, mut initial) = ([0.0f64; 2], [0.0f64; 2]);
     let mut k = 0u64;
     let t_end = cfg.duration;
     let stats = sim.run_with_hook(cfg.duration, cfg.log_every, sink, |s| {
         let t = s.t();
-        r_err.fill(t);
-        stiffness_reference(t, &mut kd_err);
+        reference.sample_into(t, &mut r_err)?;
+        k_ref.sample_into(t, &mut kd_err)?;
         let x = s.state();
         let max_diff = |a: &[f64], b: &[f64]| {
             a.iter()
                 .zip(b)
                 .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
         };
-        let [q_d, ..] = &r_err.buf;
-        let [k_d, _, _] = &kd_err;
-        let eq = max_diff(x.get(0..2).unwrap_or(&[]), q_d);
-        let ek = max_diff(x.get(8..10).unwrap_or(&[]), k_d);
+        let part = |a: usize, b: usize| {
+            x.get(a..b).ok_or(crate::SimError::DimensionMismatch {
+                what: "state",
+                expected: 12,
+                got: x.len(),
+            })
+        };
+        let eq = max_diff(part(0, 2)?, r_err.derivative(0));
+        let ek = max_diff(part(8, 10)?, kd_err.derivative(0));
         if k == 0 {
             initial = [eq, ek];
         }
@@ -456,43 +365,6 @@ fn vsa_fl_run<S: StiffnessDynamics + Send + Clone + 'static>(
         Ok(())
     })?;
     Ok((last, initial, stats.steps, stats.t_end))
-}
-
-/// A controller on the variable-stiffness state x = (q, θ, q̇, θ̇, k, k̇) of a
-/// [`VariableStiffnessPlant`].
-struct VsFeedback<F> {
-    n: usize,
-    law: F,
-}
-
-impl<F> Controller for VsFeedback<F>
-where
-    F: FnMut(f64, &VsState<'_>, &mut [f64]) -> Result<()>,
-{
-    fn input_dim(&self) -> usize {
-        2 * self.n
-    }
-
-    fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
-        let n = self.n;
-        let p = |k: usize| {
-            x.get(k * n..(k + 1) * n)
-                .ok_or(SimError::DimensionMismatch {
-                    what: "state",
-                    expected: 6 * n,
-                    got: x.len(),
-                })
-        };
-        let s = VsState {
-            q: p(0)?,
-            theta: p(1)?,
-            dq: p(2)?,
-            dtheta: p(3)?,
-            k: p(4)?,
-            dk: p(5)?,
-        };
-        (self.law)(t, &s, u)
-    }
 }
 
 /// The `vsa-fl` scenario: the planar two-link arm with variable joint stiffness (002 slides),

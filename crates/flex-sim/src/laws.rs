@@ -1,0 +1,322 @@
+//! Any flex-ctrl law as the integrator's [`Controller`]: one adapter per law family.
+//!
+//! | adapter | law trait | plant (state layout) |
+//! | --- | --- | --- |
+//! | [`LawController`] | [`ElasticLaw`] | [`crate::ElasticPlant`], [`crate::NonlinearPlant`]: x = (q, θ, q̇, θ̇) |
+//! | [`AntagonisticLawController`] | [`AntagonisticLaw`] | [`crate::AntagonisticPlant`]: x = (q, θ₁…, θ₂…, q̇, θ̇₁…, θ̇₂…) |
+//! | [`VsLawController`] | [`VariableStiffnessLaw`] | [`crate::VariableStiffnessPlant`]: x = (q, θ, q̇, θ̇, k, k̇) |
+//!
+//! Each views the flat plant state as the law's state type (no copy), samples its
+//! reference trajectory and its gravity-free input τ₀(t) (any [`Trajectory`]; only the
+//! value is used) at the control instant into preallocated buffers, builds the
+//! [`Command`] and calls `compute_into`, writing straight into the integrator's input
+//! buffer. Nothing allocates per call. [`SignalController`] is the open-loop u = p(t) of the
+//! gravity-free twins; [`TrajectoryLog`] logs a trajectory on the reference channel.
+
+use flex_ctrl::{
+    AntagonisticLaw, AntagonisticState, Command, ElasticLaw, ElasticState, ReferenceSample,
+    Trajectory, VariableStiffnessLaw, VsReference, VsState,
+};
+
+use crate::error::{Result, SimError, check_len};
+use crate::rk4::{Controller, ReferenceSignal};
+use crate::sink::{SampleDims, SampleMut};
+
+/// A boxed trajectory usable from the simulator's threads.
+pub type BoxedTrajectory = Box<dyn Trajectory + Send>;
+
+/// A trajectory with its sample buffer.
+struct Sampled {
+    trajectory: BoxedTrajectory,
+    sample: ReferenceSample,
+}
+
+impl std::fmt::Debug for Sampled {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Sampled")
+            .field("nv", &self.sample.nv())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Sampled {
+    fn new(what: &'static str, trajectory: BoxedTrajectory, n: usize) -> Result<Self> {
+        check_len(what, n, trajectory.nv())?;
+        Ok(Self {
+            sample: ReferenceSample::new(n),
+            trajectory,
+        })
+    }
+
+    fn at(&mut self, t: f64) -> Result<&ReferenceSample> {
+        self.trajectory.sample_into(t, &mut self.sample)?;
+        Ok(&self.sample)
+    }
+}
+
+/// Samples the optional reference and τ₀ at `t` and calls `f` with the command.
+fn with_command<R>(
+    t: f64,
+    reference: Option<&mut Sampled>,
+    tau0: Option<&mut Sampled>,
+    f: impl FnOnce(&Command<'_>) -> Result<R>,
+) -> Result<R> {
+    let mut cmd = Command::at(t);
+    let r = reference.map(|r| r.at(t)).transpose()?;
+    let p = tau0.map(|p| p.at(t)).transpose()?;
+    cmd.reference = r.map(ReferenceSample::view);
+    cmd.tau0 = p.map(|p| p.derivative(0));
+    f(&cmd)
+}
+
+/// An [`ElasticLaw`] driving an elastic or nonlinear plant (module docs).
+#[derive(Debug)]
+pub struct LawController<L> {
+    law: L,
+    n: usize,
+    reference: Option<Sampled>,
+    tau0: Option<Sampled>,
+}
+
+impl<L: ElasticLaw> LawController<L> {
+    /// The law, with no reference and τ₀ = 0.
+    pub fn new(law: L) -> Self {
+        let n = law.nv();
+        Self {
+            law,
+            n,
+            reference: None,
+            tau0: None,
+        }
+    }
+
+    /// Gives the law the reference q_d(t) (tracking laws need one).
+    ///
+    /// # Errors
+    /// `DimensionMismatch` unless the trajectory has the law's n joints.
+    pub fn with_reference(mut self, reference: impl Trajectory + Send + 'static) -> Result<Self> {
+        self.reference = Some(Sampled::new("reference", Box::new(reference), self.n)?);
+        Ok(self)
+    }
+
+    /// Gives a cancellation law its gravity-free input τ₀(t) (the trajectory's value).
+    ///
+    /// # Errors
+    /// `DimensionMismatch` unless the trajectory has n entries.
+    pub fn with_tau0(mut self, tau0: impl Trajectory + Send + 'static) -> Result<Self> {
+        self.tau0 = Some(Sampled::new("tau0", Box::new(tau0), self.n)?);
+        Ok(self)
+    }
+
+    /// The law.
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+
+    /// The law, mutably (e.g. to change a set-point between steps).
+    pub fn law_mut(&mut self) -> &mut L {
+        &mut self.law
+    }
+}
+
+impl<L: ElasticLaw> Controller for LawController<L> {
+    fn input_dim(&self) -> usize {
+        self.n
+    }
+
+    fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
+        let s = ElasticState::from_flat(x, self.n)?;
+        let law = &mut self.law;
+        with_command(t, self.reference.as_mut(), self.tau0.as_mut(), |cmd| {
+            Ok(law.compute_into(&s, cmd, u)?)
+        })
+    }
+}
+
+/// An [`AntagonisticLaw`] driving an antagonistic plant (module docs).
+#[derive(Debug)]
+pub struct AntagonisticLawController<L> {
+    law: L,
+    n: usize,
+    motors: usize,
+    tau0: Option<Sampled>,
+}
+
+impl<L: AntagonisticLaw> AntagonisticLawController<L> {
+    /// The law with τ₀ = 0.
+    pub fn new(law: L) -> Self {
+        Self {
+            n: law.nv(),
+            motors: law.motors(),
+            law,
+            tau0: None,
+        }
+    }
+
+    /// Gives the law its gravity-free input τ₀(t) (m·n entries, motor-major).
+    ///
+    /// # Errors
+    /// `DimensionMismatch` unless the trajectory has m·n entries.
+    pub fn with_tau0(mut self, tau0: impl Trajectory + Send + 'static) -> Result<Self> {
+        self.tau0 = Some(Sampled::new("tau0", Box::new(tau0), self.motors * self.n)?);
+        Ok(self)
+    }
+
+    /// The law.
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+}
+
+impl<L: AntagonisticLaw> Controller for AntagonisticLawController<L> {
+    fn input_dim(&self) -> usize {
+        self.motors * self.n
+    }
+
+    fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
+        let s = AntagonisticState::from_flat(x, self.n, self.motors)?;
+        let law = &mut self.law;
+        with_command(t, None, self.tau0.as_mut(), |cmd| {
+            Ok(law.compute_into(&s, cmd, u)?)
+        })
+    }
+}
+
+/// A [`VariableStiffnessLaw`] driving a variable-stiffness plant, tracking q_d(t) and
+/// k_d(t) (module docs). The plant input is (τ, stiffness input).
+#[derive(Debug)]
+pub struct VsLawController<L> {
+    law: L,
+    n: usize,
+    reference: Sampled,
+    stiffness: Sampled,
+}
+
+impl<L: VariableStiffnessLaw> VsLawController<L> {
+    /// The law tracking `reference` (q_d) and `stiffness` (k_d; its first three rows k_d,
+    /// k̇_d, k̈_d are used).
+    ///
+    /// # Errors
+    /// `DimensionMismatch` unless both trajectories have the law's n entries.
+    pub fn new(
+        law: L,
+        reference: impl Trajectory + Send + 'static,
+        stiffness: impl Trajectory + Send + 'static,
+    ) -> Result<Self> {
+        let n = law.nv();
+        Ok(Self {
+            reference: Sampled::new("reference", Box::new(reference), n)?,
+            stiffness: Sampled::new("stiffness reference", Box::new(stiffness), n)?,
+            law,
+            n,
+        })
+    }
+
+    /// The law.
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+}
+
+impl<L: VariableStiffnessLaw> Controller for VsLawController<L> {
+    fn input_dim(&self) -> usize {
+        2 * self.n
+    }
+
+    fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
+        let s = VsState::from_flat(x, self.n)?;
+        let link = self.reference.at(t)?.view();
+        let k = self.stiffness.at(t)?;
+        let r = VsReference {
+            link,
+            k: k.derivative(0),
+            dk: k.derivative(1),
+            ddk: k.derivative(2),
+        };
+        check_len("controller input", 2 * self.n, u.len())?;
+        let (tau, stiffness_input) = u.split_at_mut(self.n);
+        Ok(self.law.compute_into(&s, &r, tau, stiffness_input)?)
+    }
+}
+
+/// The open-loop input u(t) = p(t) (the value of a trajectory): the gravity-free twins of
+/// the cancellation scenarios, or a torque profile.
+#[derive(Debug)]
+pub struct SignalController {
+    signal: Sampled,
+}
+
+impl SignalController {
+    /// u(t) = `signal`(t).
+    pub fn new(signal: impl Trajectory + Send + 'static) -> Self {
+        let n = signal.nv();
+        Self {
+            signal: Sampled {
+                sample: ReferenceSample::new(n),
+                trajectory: Box::new(signal),
+            },
+        }
+    }
+}
+
+impl Controller for SignalController {
+    fn input_dim(&self) -> usize {
+        self.signal.sample.nv()
+    }
+
+    fn compute(&mut self, t: f64, _x: &[f64], u: &mut [f64]) -> Result<()> {
+        let p = self.signal.at(t)?.derivative(0);
+        if u.len() != p.len() {
+            return Err(SimError::DimensionMismatch {
+                what: "controller input",
+                expected: p.len(),
+                got: u.len(),
+            });
+        }
+        for (ui, pi) in u.iter_mut().zip(p) {
+            *ui = *pi;
+        }
+        Ok(())
+    }
+}
+
+/// Logs q_d and q̇_d of a trajectory on the reference channel.
+#[derive(Debug)]
+pub struct TrajectoryLog {
+    trajectory: Sampled,
+}
+
+impl TrajectoryLog {
+    /// Logs `trajectory`.
+    pub fn new(trajectory: impl Trajectory + Send + 'static) -> Self {
+        let n = trajectory.nv();
+        Self {
+            trajectory: Sampled {
+                sample: ReferenceSample::new(n),
+                trajectory: Box::new(trajectory),
+            },
+        }
+    }
+}
+
+impl ReferenceSignal for TrajectoryLog {
+    fn dims(&self) -> SampleDims {
+        SampleDims {
+            q: self.trajectory.sample.nv(),
+            theta: 0,
+            tau: 0,
+            stiffness: 0,
+        }
+    }
+
+    fn sample(&mut self, t: f64, out: SampleMut<'_>) -> Result<()> {
+        let s = self.trajectory.at(t)?;
+        for (o, v) in out.q.iter_mut().zip(s.derivative(0)) {
+            *o = *v;
+        }
+        for (o, v) in out.dq.iter_mut().zip(s.derivative(1)) {
+            *o = *v;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,421 @@
+//! Joints with m motors each, every motor coupled to its link through a spring: the elastic
+//! (1–2), nonlinear (22–23) and antagonistic (31–33), (44–46) models of
+//! 000_daacad520e10b47d.txt in one plant, n-DoF:
+//!
+//! ```text
+//! M(q)q̈ + c + g + D_q q̇ + Σᵢ τ_e,i(φᵢ) = 0,        φᵢ = q − θᵢ
+//! Bᵢ θ̈ᵢ + D_θ,i θ̇ᵢ − τ_e,i(φᵢ) = τᵢ,                i = 1…m
+//! ```
+//!
+//! State x = (q, θ, q̇, θ̇) with θ, θ̇ of m·n entries, motor-major (motor i of joint j at
+//! i·n + j; DESIGN §6); input τ (m·n). The springs are a type parameter ([`Springs`]), so the
+//! linear elastic plant is compiled without dynamic calls.
+
+use flex_ctrl::{ElasticDrives, NonlinearJoints, VsaJoints};
+use flex_dyn::{Data, Model, forward_dynamics};
+
+use super::{SharedTransmission, copy, part_mut};
+use crate::error::{Result, check_len};
+use crate::rk4::Plant;
+use crate::sink::{SampleDims, SampleMut};
+
+/// The springs between the links and the motors of a [`JointPlant`]: the torque τ_e,i(φ) that
+/// motor i's spring of joint j exerts (on the link with +, on the motor with −) and its
+/// stiffness σ = ∂τ_e/∂φ.
+pub trait Springs {
+    /// Motors per joint m.
+    fn motors(&self) -> usize;
+    /// Joints n.
+    fn nv(&self) -> usize;
+    /// τ_e of motor `i` of joint `j` at the deformation φ = q − θ.
+    ///
+    /// # Errors
+    /// A characteristic evaluated outside its domain.
+    fn torque(&self, i: usize, j: usize, phi: f64) -> Result<f64>;
+    /// σ(φ) of motor `i` of joint `j` (logged as `stiffness`).
+    ///
+    /// # Errors
+    /// As [`Springs::torque`].
+    fn stiffness(&self, i: usize, j: usize, phi: f64) -> Result<f64>;
+}
+
+/// Linear springs τ_e = K φ, one per joint (model (1–2)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearSprings {
+    k: Vec<f64>,
+}
+
+impl Springs for LinearSprings {
+    fn motors(&self) -> usize {
+        1
+    }
+    fn nv(&self) -> usize {
+        self.k.len()
+    }
+    #[inline]
+    fn torque(&self, i: usize, j: usize, phi: f64) -> Result<f64> {
+        Ok(self.stiffness(i, j, phi)? * phi)
+    }
+    #[inline]
+    fn stiffness(&self, _i: usize, j: usize, _phi: f64) -> Result<f64> {
+        self.k
+            .get(j)
+            .copied()
+            .ok_or(crate::SimError::DimensionMismatch {
+                what: "joint stiffness",
+                expected: j + 1,
+                got: self.k.len(),
+            })
+    }
+}
+
+/// Springs given by characteristics τ_e(φ), one per motor (M·n, motor-major); M motors per
+/// joint.
+#[derive(Clone)]
+pub struct TransmissionSprings<const M: usize> {
+    n: usize,
+    transmissions: Vec<SharedTransmission>,
+}
+
+impl<const M: usize> std::fmt::Debug for TransmissionSprings<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let names: Vec<_> = self.transmissions.iter().map(|t| t.name()).collect();
+        f.debug_struct("TransmissionSprings")
+            .field("motors", &M)
+            .field("transmissions", &names)
+            .finish()
+    }
+}
+
+impl<const M: usize> TransmissionSprings<M> {
+    fn new(model: &Model, transmissions: Vec<SharedTransmission>) -> Result<Self> {
+        let n = model.nv();
+        check_len("transmissions", M * n, transmissions.len())?;
+        Ok(Self { n, transmissions })
+    }
+
+    fn get(&self, i: usize, j: usize) -> Result<&SharedTransmission> {
+        let got = self.transmissions.len();
+        self.transmissions
+            .get(i * self.n + j)
+            .ok_or(crate::SimError::DimensionMismatch {
+                what: "transmissions",
+                expected: i * self.n + j + 1,
+                got,
+            })
+    }
+}
+
+impl<const M: usize> Springs for TransmissionSprings<M> {
+    fn motors(&self) -> usize {
+        M
+    }
+    fn nv(&self) -> usize {
+        self.n
+    }
+    #[inline]
+    fn torque(&self, i: usize, j: usize, phi: f64) -> Result<f64> {
+        Ok(self.get(i, j)?.torque(phi)?)
+    }
+    fn stiffness(&self, i: usize, j: usize, phi: f64) -> Result<f64> {
+        Ok(self.get(i, j)?.stiffness(phi)?)
+    }
+}
+
+/// Motor-side parameters of single-motor nonlinear joints: inertia B and damping D_θ (per
+/// joint), link damping D_q.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotorParams {
+    /// Motor inertias B (> 0).
+    pub b: Vec<f64>,
+    /// Motor viscous damping D_θ (≥ 0).
+    pub d_theta: Vec<f64>,
+    /// Link viscous damping D_q (≥ 0).
+    pub d_q: Vec<f64>,
+}
+
+/// Parameters of the two motors of each antagonistic joint (per joint; index 0 = first
+/// motor, 1 = second motor).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AntagonisticMotors {
+    /// Motor inertias (B₁, B₂) per joint (> 0).
+    pub b: [Vec<f64>; 2],
+    /// Motor damping (D_θ1, D_θ2) per joint (≥ 0).
+    pub d_theta: [Vec<f64>; 2],
+    /// Link damping D_q per joint (≥ 0).
+    pub d_q: Vec<f64>,
+}
+
+/// n joints with m motors each, coupled through [`Springs`] (module docs). Use the aliases
+/// [`ElasticPlant`], [`NonlinearPlant`], [`AntagonisticPlant`].
+#[derive(Debug, Clone)]
+pub struct JointPlant<S> {
+    model: Model,
+    springs: S,
+    /// Motor inertias B (m·n, motor-major).
+    b: Vec<f64>,
+    /// Motor damping D_θ (m·n).
+    d_theta: Vec<f64>,
+    /// Link damping D_q (n).
+    d_q: Vec<f64>,
+    data: Data,
+    /// Total torque on the links, −Σᵢ τ_e,i − D_q q̇ (n).
+    link_torque: Vec<f64>,
+    /// Spring torques τ_e,i (m·n).
+    tau_e: Vec<f64>,
+}
+
+/// Elastic joints of constant stiffness, eqs. (1–2) of 000_daacad520e10b47d.txt:
+/// M(q)q̈ + c + g + D_q q̇ + K(q − θ) = 0, B θ̈ + D_θ θ̇ + K(θ − q) = τ.
+/// State x = (q, θ, q̇, θ̇) (4n), input τ (n).
+pub type ElasticPlant = JointPlant<LinearSprings>;
+
+/// Nonlinear flexible joints, eqs. (22–23) of 000_daacad520e10b47d.txt, n joints:
+/// M(q)q̈ + c + g + D_q q̇ + τ_e(φ) = 0, B θ̈ + D_θ θ̇ − τ_e(φ) = τ, φ = q − θ.
+/// State x = (q, θ, q̇, θ̇) (4n), input τ (n); logged stiffness σ(φ).
+pub type NonlinearPlant = JointPlant<TransmissionSprings<1>>;
+
+/// Antagonistic joints, two motors each, eqs. (31–33) (and (44–46) with linear
+/// transmissions K₁, K₂) of 000_daacad520e10b47d.txt, n joints:
+/// M(q)q̈ + c + g + D_q q̇ + τ_e1(φ₁) + τ_e2(φ₂) = 0, Bᵢθ̈ᵢ + D_θiθ̇ᵢ − τ_ei(φᵢ) = τᵢ,
+/// φᵢ = q − θᵢ. State x = (q, θ₁, θ₂, q̇, θ̇₁, θ̇₂) (6n), input (τ₁, τ₂) (2n); logged θ, τ and
+/// stiffness σ(φᵢ) list all first motors then all second motors (DESIGN §6).
+pub type AntagonisticPlant = JointPlant<TransmissionSprings<2>>;
+
+impl JointPlant<LinearSprings> {
+    /// The elastic plant of `model` (with its gravity) and `drives`.
+    ///
+    /// # Errors
+    /// `drives` not of the model's size.
+    pub fn new(model: &Model, drives: &ElasticDrives) -> Result<Self> {
+        drives.check_model(model)?;
+        let springs = LinearSprings {
+            k: drives.stiffness().as_slice().to_vec(),
+        };
+        Self::build(
+            model,
+            springs,
+            drives.motor_inertia().as_slice(),
+            drives.motor_damping().as_slice(),
+            drives.link_damping().as_slice(),
+        )
+    }
+}
+
+impl JointPlant<TransmissionSprings<1>> {
+    /// The nonlinear plant of `model`, one transmission per joint (n), with `motors`.
+    ///
+    /// # Errors
+    /// Sizes that do not match the model.
+    pub fn new(
+        model: &Model,
+        transmissions: Vec<SharedTransmission>,
+        motors: MotorParams,
+    ) -> Result<Self> {
+        let springs = TransmissionSprings::new(model, transmissions)?;
+        Self::build(model, springs, &motors.b, &motors.d_theta, &motors.d_q)
+    }
+
+    /// The nonlinear plant of `model` for the joint parameters the controllers take.
+    ///
+    /// # Errors
+    /// Sizes that do not match the model.
+    pub fn from_joints(model: &Model, joints: &NonlinearJoints) -> Result<Self> {
+        let springs = TransmissionSprings::new(model, joints.transmissions().to_vec())?;
+        Self::build(
+            model,
+            springs,
+            joints.motor_inertia().as_slice(),
+            joints.motor_damping().as_slice(),
+            joints.link_damping().as_slice(),
+        )
+    }
+}
+
+impl JointPlant<TransmissionSprings<2>> {
+    /// The antagonistic plant of `model`, with `transmissions[i][j]` the transmission of
+    /// motor i of joint j.
+    ///
+    /// # Errors
+    /// Sizes that do not match the model.
+    pub fn new(
+        model: &Model,
+        transmissions: [Vec<SharedTransmission>; 2],
+        motors: AntagonisticMotors,
+    ) -> Result<Self> {
+        let n = model.nv();
+        let [t1, t2] = transmissions;
+        check_len("transmissions", n, t1.len())?;
+        check_len("transmissions", n, t2.len())?;
+        let springs = TransmissionSprings::new(model, [t1, t2].concat())?;
+        let [b1, b2] = motors.b;
+        let [d1, d2] = motors.d_theta;
+        check_len("B", n, b1.len())?;
+        check_len("B", n, b2.len())?;
+        check_len("D_theta", n, d1.len())?;
+        check_len("D_theta", n, d2.len())?;
+        Self::build(
+            model,
+            springs,
+            &[b1, b2].concat(),
+            &[d1, d2].concat(),
+            &motors.d_q,
+        )
+    }
+
+    /// The antagonistic plant of `model` for VSA joint parameters (two motors per joint,
+    /// both acting through the joint's characteristic, as in (31–33)).
+    ///
+    /// # Errors
+    /// Sizes that do not match the model.
+    pub fn from_joints(model: &Model, joints: &VsaJoints) -> Result<Self> {
+        let ts = joints.transmissions();
+        let springs = TransmissionSprings::new(model, [ts, ts].concat())?;
+        Self::build(
+            model,
+            springs,
+            joints.motor_inertia().as_slice(),
+            joints.motor_damping().as_slice(),
+            joints.link_damping().as_slice(),
+        )
+    }
+}
+
+impl<S: Springs> JointPlant<S> {
+    fn build(model: &Model, springs: S, b: &[f64], d_theta: &[f64], d_q: &[f64]) -> Result<Self> {
+        let n = model.nv();
+        let m = springs.motors();
+        check_len("springs", n, springs.nv())?;
+        check_len("B", m * n, b.len())?;
+        check_len("D_theta", m * n, d_theta.len())?;
+        check_len("D_q", n, d_q.len())?;
+        Ok(Self {
+            model: model.clone(),
+            springs,
+            b: b.to_vec(),
+            d_theta: d_theta.to_vec(),
+            d_q: d_q.to_vec(),
+            data: Data::new(model),
+            link_torque: vec![0.0; n],
+            tau_e: vec![0.0; m * n],
+        })
+    }
+
+    /// Number of joints n.
+    pub fn nv(&self) -> usize {
+        self.model.nv()
+    }
+
+    /// Motors per joint m.
+    pub fn motors(&self) -> usize {
+        self.springs.motors()
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The springs.
+    pub fn springs(&self) -> &S {
+        &self.springs
+    }
+
+    /// Splits x into (q, θ, q̇, θ̇).
+    fn split<'a>(&self, x: &'a [f64]) -> Result<[&'a [f64]; 4]> {
+        let (n, m) = (self.nv(), self.motors());
+        check_len("x", (2 + 2 * m) * n, x.len())?;
+        let (q, rest) = x.split_at(n);
+        let (th, rest) = rest.split_at(m * n);
+        let (dq, dth) = rest.split_at(n);
+        Ok([q, th, dq, dth])
+    }
+}
+
+impl<S: Springs> Plant for JointPlant<S> {
+    fn state_dim(&self) -> usize {
+        (2 + 2 * self.motors()) * self.nv()
+    }
+
+    fn input_dim(&self) -> usize {
+        self.motors() * self.nv()
+    }
+
+    fn derivative(&mut self, _t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<()> {
+        let (n, m) = (self.nv(), self.motors());
+        let [q, th, dq, dth] = self.split(x)?;
+        check_len("u", m * n, u.len())?;
+        check_len("dx", (2 + 2 * m) * n, dx.len())?;
+        // Link torque −Σᵢ τ_e,i(q − θᵢ) − D_q q̇.
+        self.link_torque.fill(0.0);
+        for (i, (te, th_i)) in self
+            .tau_e
+            .chunks_exact_mut(n.max(1))
+            .zip(th.chunks_exact(n.max(1)))
+            .enumerate()
+        {
+            for (j, ((e, lt), (qj, tj))) in te
+                .iter_mut()
+                .zip(self.link_torque.iter_mut())
+                .zip(q.iter().zip(th_i))
+                .enumerate()
+            {
+                *e = self.springs.torque(i, j, qj - tj)?;
+                *lt -= *e;
+            }
+        }
+        for ((lt, d), v) in self.link_torque.iter_mut().zip(&self.d_q).zip(dq) {
+            *lt -= d * v;
+        }
+        let qdd = forward_dynamics(&self.model, &mut self.data, q, dq, &self.link_torque)?;
+        copy(part_mut(dx, 0, n, "dx")?, dq);
+        let (_, rest) = dx.split_at_mut(n);
+        let (dth_out, rest) = rest.split_at_mut(m * n);
+        let (qdd_out, thdd_out) = rest.split_at_mut(n);
+        copy(dth_out, dth);
+        copy(qdd_out, qdd.as_slice());
+        // Bᵢ θ̈ᵢ = τᵢ − D_θ,i θ̇ᵢ + τ_e,i.
+        for (((((a, ui), w), d), b), te) in thdd_out
+            .iter_mut()
+            .zip(u)
+            .zip(dth)
+            .zip(&self.d_theta)
+            .zip(&self.b)
+            .zip(&self.tau_e)
+        {
+            *a = (ui - d * w + te) / b;
+        }
+        Ok(())
+    }
+
+    fn sample_dims(&self) -> SampleDims {
+        let (n, m) = (self.nv(), self.motors());
+        SampleDims {
+            q: n,
+            theta: m * n,
+            tau: m * n,
+            stiffness: m * n,
+        }
+    }
+
+    fn observe(&mut self, _t: f64, x: &[f64], u: &[f64], out: SampleMut<'_>) -> Result<()> {
+        let n = self.nv();
+        let [q, th, dq, dth] = self.split(x)?;
+        copy(out.q, q);
+        copy(out.theta, th);
+        copy(out.dq, dq);
+        copy(out.dtheta, dth);
+        copy(out.tau, u);
+        for (i, (s, th_i)) in out
+            .stiffness
+            .chunks_exact_mut(n.max(1))
+            .zip(th.chunks_exact(n.max(1)))
+            .enumerate()
+        {
+            for (j, (sj, (qj, tj))) in s.iter_mut().zip(q.iter().zip(th_i)).enumerate() {
+                *sj = self.springs.stiffness(i, j, qj - tj)?;
+            }
+        }
+        Ok(())
+    }
+}
