@@ -23,6 +23,20 @@ use crate::errors::{OrRaise, read_file};
 /// Below it, releasing would slow the call more than it frees other threads.
 pub(crate) const DETACH_WORK: usize = 48;
 
+/// Run `job`, releasing the GIL while it runs when its estimated `work` reaches
+/// [`DETACH_WORK`].
+pub(crate) fn detach_if_large<T, F>(py: Python<'_>, work: usize, job: F) -> T
+where
+    T: Send,
+    F: FnOnce() -> T + Send,
+{
+    if work >= DETACH_WORK {
+        py.detach(job)
+    } else {
+        job()
+    }
+}
+
 /// Largest `n` accepted by `Model.chain(n)` (the workspace holds several n × n matrices).
 const MAX_CHAIN: usize = 4096;
 
@@ -82,12 +96,7 @@ impl PyModel {
                 Err(TryLockError::WouldBlock) => f(model, &mut Data::new(model)),
             }
         };
-        let result = if work >= DETACH_WORK {
-            py.detach(job)
-        } else {
-            job()
-        };
-        result.or_raise(py)
+        detach_if_large(py, work, job).or_raise(py)
     }
 
     fn nv(&self) -> usize {

@@ -8,6 +8,7 @@
 //! - [`convert`]: argument conversion (array-likes → checked `Vec<f64>`) and result arrays;
 //! - [`dynamics`]: `Model` (flex-dyn);
 //! - [`transmissions`]: `Linear`, `Cubic`, `VsaII` and the deformation solvers (flex-ctrl);
+//! - [`wrapped`]: the generic layer of the controller classes (`WrappedLaw`, `law_class!`);
 //! - [`controllers`]: `ElasticDrives` and the controller classes (flex-ctrl);
 //! - [`sim`]: `simulate`, `scenarios`, `read_mcap` (flex-sim).
 #![allow(missing_docs)]
@@ -20,6 +21,7 @@ mod dynamics;
 mod errors;
 mod sim;
 mod transmissions;
+mod wrapped;
 
 /// The compiled module; the public names are re-exported by the `flexjoint` package.
 #[pymodule]
