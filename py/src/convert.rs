@@ -86,17 +86,28 @@ fn any_vector(obj: &Bound<'_, PyAny>, what: &str, n: usize) -> PyResult<Vec<f64>
         return Ok(v);
     }
     // Anything else NumPy can convert (int/float32 arrays, nested lists, scalars, …).
-    let array: PyArrayLikeDyn<'_, f64, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
-        let py = obj.py();
-        let message = format!("{what}: cannot convert to a float64 array of shape ({n},): {e}");
-        if e.is_instance_of::<PyTypeError>(py) {
+    let array = float_array(obj, || {
+        format!("{what}: cannot convert to a float64 array of shape ({n},)")
+    })?;
+    check_shape(what, array.shape(), n)?;
+    Ok(array.as_array().iter().copied().collect())
+}
+
+/// `obj` as a float64 array of any shape (NumPy converts it, copying when needed). A failure
+/// keeps its class (`TypeError`, otherwise `ValueError`) with the message
+/// `"{context()}: {error}"`.
+pub(crate) fn float_array<'py>(
+    obj: &Bound<'py, PyAny>,
+    context: impl FnOnce() -> String,
+) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
+    obj.extract().map_err(|e: PyErr| {
+        let message = format!("{}: {e}", context());
+        if e.is_instance_of::<PyTypeError>(obj.py()) {
             PyTypeError::new_err(message)
         } else {
             PyValueError::new_err(message)
         }
-    })?;
-    check_shape(what, array.shape(), n)?;
-    Ok(array.as_array().iter().copied().collect())
+    })
 }
 
 /// A scalar given as a Python number, a NumPy scalar or a 0-d array; `None` for anything else
@@ -129,14 +140,8 @@ pub(crate) fn scalar_or_vector(obj: &Bound<'_, PyAny>, what: &str, n: usize) -> 
 /// A 1-D array-like of any length (finite values), e.g. per-joint parameters whose count
 /// defines the number of joints.
 pub(crate) fn vector_any_len(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
-    let array: PyArrayLikeDyn<'_, f64, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
-        let py = obj.py();
-        let message = format!("{what}: cannot convert to a 1-D float64 array: {e}");
-        if e.is_instance_of::<PyTypeError>(py) {
-            PyTypeError::new_err(message)
-        } else {
-            PyValueError::new_err(message)
-        }
+    let array = float_array(obj, || {
+        format!("{what}: cannot convert to a 1-D float64 array")
     })?;
     if array.ndim() != 1 {
         return Err(PyValueError::new_err(format!(

@@ -8,12 +8,12 @@
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, TryLockError};
 
-use flex_dyn::{Data, DynError, HighOrderOptions, Model, samples};
-use numpy::{PyArray1, PyArray2};
+use flex_dyn::{Data, DynError, HighOrderOptions, JointLimits, Model, samples};
+use nalgebra::{DMatrix, DVector};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use crate::convert::{array1, array2, fixed, row_major, vector};
+use crate::convert::{Array, Matrix, Pair, Triple, array1, array2, fixed, row_major, vector};
 use crate::errors::{OrRaise, read_file};
 
 /// Release the GIL when a call's estimated work (in body passes: nv per O(n) recursion, nv²
@@ -40,12 +40,11 @@ where
 /// Largest `n` accepted by `Model.chain(n)` (the workspace holds several n × n matrices).
 const MAX_CHAIN: usize = 4096;
 
-type Pair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
-type Triple<'py> = (
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<f64>>,
-);
+/// The `K` converted `(nv,)` arguments of an algorithm.
+type Args<const K: usize> = [Vec<f64>; K];
+
+/// An algorithm's result, left in the workspace.
+type InWorkspace<'d, T> = flex_dyn::Result<&'d T>;
 
 /// A rigid-body robot model (immutable) with its own workspace.
 ///
@@ -116,13 +115,52 @@ impl PyModel {
     fn vectors<const K: usize>(
         &self,
         args: [(&Bound<'_, PyAny>, &'static str); K],
-    ) -> PyResult<[Vec<f64>; K]> {
+    ) -> PyResult<Args<K>> {
         let n = self.nv();
-        let mut out: [Vec<f64>; K] = std::array::from_fn(|_| Vec::new());
+        let mut out: Args<K> = std::array::from_fn(|_| Vec::new());
         for (slot, (obj, what)) in out.iter_mut().zip(args) {
             *slot = vector(obj, what, n)?;
         }
         Ok(out)
+    }
+
+    /// Convert the `(nv,)` arguments `args`, run `f` on them with the cost `work` (see
+    /// [`Self::run`]) and return its vector result as a new array.
+    fn vector_result<'py, const K: usize, F>(
+        &self,
+        py: Python<'py>,
+        work: usize,
+        args: [(&Bound<'py, PyAny>, &'static str); K],
+        f: F,
+    ) -> PyResult<Array<'py>>
+    where
+        F: for<'d> FnOnce(&Model, &'d mut Data, Args<K>) -> InWorkspace<'d, DVector<f64>> + Send,
+    {
+        let x = self.vectors(args)?;
+        let v = self.run(py, work, move |m, d| Ok(f(m, d, x)?.as_slice().to_vec()))?;
+        Ok(array1(py, &v))
+    }
+
+    /// As [`Self::vector_result`] for an `(nv, nv)` matrix result (cost nv²).
+    fn matrix_result<'py, const K: usize, F>(
+        &self,
+        py: Python<'py>,
+        args: [(&Bound<'py, PyAny>, &'static str); K],
+        f: F,
+    ) -> PyResult<Matrix<'py>>
+    where
+        F: for<'d> FnOnce(&Model, &'d mut Data, Args<K>) -> InWorkspace<'d, DMatrix<f64>> + Send,
+    {
+        let x = self.vectors(args)?;
+        let n = self.nv();
+        let v = self.run(py, n * n, move |m, d| Ok(row_major(f(m, d, x)?)))?;
+        array2(py, n, n, v)
+    }
+
+    /// One entry of every joint's limits as a new `(nv,)` array.
+    fn limits<'py>(&self, py: Python<'py>, entry: impl Fn(&JointLimits) -> f64) -> Array<'py> {
+        let v: Vec<f64> = self.model.limits().iter().map(entry).collect();
+        array1(py, &v)
     }
 
     fn invalid(what: &str, reason: &str) -> DynError {
@@ -283,36 +321,32 @@ impl PyModel {
 
     /// Gravity acceleration (3,) in the root frame (set it with `with_gravity`).
     #[getter]
-    fn gravity_vector<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+    fn gravity_vector<'py>(&self, py: Python<'py>) -> Array<'py> {
         array1(py, &self.model.gravity())
     }
 
     /// Lower position limits (nv,) (-inf where the model gives none).
     #[getter]
-    fn lower_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let v: Vec<f64> = self.model.limits().iter().map(|l| l.lower).collect();
-        array1(py, &v)
+    fn lower_limits<'py>(&self, py: Python<'py>) -> Array<'py> {
+        self.limits(py, |l| l.lower)
     }
 
     /// Upper position limits (nv,) (+inf where the model gives none).
     #[getter]
-    fn upper_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let v: Vec<f64> = self.model.limits().iter().map(|l| l.upper).collect();
-        array1(py, &v)
+    fn upper_limits<'py>(&self, py: Python<'py>) -> Array<'py> {
+        self.limits(py, |l| l.upper)
     }
 
     /// Velocity limits (nv,) (+inf where the model gives none).
     #[getter]
-    fn velocity_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let v: Vec<f64> = self.model.limits().iter().map(|l| l.velocity).collect();
-        array1(py, &v)
+    fn velocity_limits<'py>(&self, py: Python<'py>) -> Array<'py> {
+        self.limits(py, |l| l.velocity)
     }
 
     /// Effort limits (nv,) (+inf where the model gives none).
     #[getter]
-    fn effort_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let v: Vec<f64> = self.model.limits().iter().map(|l| l.effort).collect();
-        array1(py, &v)
+    fn effort_limits<'py>(&self, py: Python<'py>) -> Array<'py> {
+        self.limits(py, |l| l.effort)
     }
 
     /// Total mass of the moving bodies.
@@ -346,12 +380,11 @@ impl PyModel {
         q: &Bound<'py, PyAny>,
         v: &Bound<'py, PyAny>,
         a: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let [q, v, a] = self.vectors([(q, "q"), (v, "v"), (a, "a")])?;
-        let tau = self.run(py, self.nv(), move |m, d| {
-            Ok(flex_dyn::rnea(m, d, &q, &v, &a)?.as_slice().to_vec())
-        })?;
-        Ok(array1(py, &tau))
+    ) -> PyResult<Array<'py>> {
+        let args = [(q, "q"), (v, "v"), (a, "a")];
+        self.vector_result(py, self.nv(), args, |m, d, [q, v, a]| {
+            flex_dyn::rnea(m, d, &q, &v, &a)
+        })
     }
 
     /// tau, its first and second time derivatives along a motion with derivatives
@@ -404,16 +437,10 @@ impl PyModel {
     }
 
     /// Generalized gravity g(q).
-    fn gravity<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let [q] = self.vectors([(q, "q")])?;
-        let g = self.run(py, self.nv(), move |m, d| {
-            Ok(flex_dyn::gravity(m, d, &q)?.as_slice().to_vec())
-        })?;
-        Ok(array1(py, &g))
+    fn gravity<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Array<'py>> {
+        self.vector_result(py, self.nv(), [(q, "q")], |m, d, [q]| {
+            flex_dyn::gravity(m, d, &q)
+        })
     }
 
     /// g, g' = dg/dq v and g'' = dg/dq a + v^T d2g/dq2 v along a motion through (q, v, a).
@@ -441,43 +468,24 @@ impl PyModel {
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let [q] = self.vectors([(q, "q")])?;
-        let n = self.nv();
-        let j = self.run(py, n * n, move |m, d| {
-            Ok(row_major(flex_dyn::gravity_jacobian(m, d, &q)?))
-        })?;
-        array2(py, n, n, j)
+    ) -> PyResult<Matrix<'py>> {
+        self.matrix_result(py, [(q, "q")], |m, d, [q]| {
+            flex_dyn::gravity_jacobian(m, d, &q)
+        })
     }
 
     /// The joint-space mass matrix M(q) (nv, nv), symmetric (CRBA).
-    fn mass_matrix<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let [q] = self.vectors([(q, "q")])?;
-        let n = self.nv();
-        let mm = self.run(py, n * n, move |m, d| {
-            Ok(row_major(flex_dyn::crba(m, d, &q)?))
-        })?;
-        array2(py, n, n, mm)
+    fn mass_matrix<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Matrix<'py>> {
+        self.matrix_result(py, [(q, "q")], |m, d, [q]| flex_dyn::crba(m, d, &q))
     }
 
     /// The lower Cholesky factor L of the mass matrix, M(q) = L L^T (nv, nv).
     /// Raises SingularError if M(q) is not positive definite.
-    fn cholesky<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let [q] = self.vectors([(q, "q")])?;
-        let n = self.nv();
-        let l = self.run(py, n * n, move |m, d| {
+    fn cholesky<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Matrix<'py>> {
+        self.matrix_result(py, [(q, "q")], |m, d, [q]| {
             flex_dyn::crba(m, d, &q)?;
-            Ok(row_major(flex_dyn::cholesky(m, d)?))
-        })?;
-        array2(py, n, n, l)
+            flex_dyn::cholesky(m, d)
+        })
     }
 
     /// Nonlinear effects c(q, v) + g(q).
@@ -486,14 +494,10 @@ impl PyModel {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         v: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let [q, v] = self.vectors([(q, "q"), (v, "v")])?;
-        let h = self.run(py, self.nv(), move |m, d| {
-            Ok(flex_dyn::nonlinear_effects(m, d, &q, &v)?
-                .as_slice()
-                .to_vec())
-        })?;
-        Ok(array1(py, &h))
+    ) -> PyResult<Array<'py>> {
+        self.vector_result(py, self.nv(), [(q, "q"), (v, "v")], |m, d, [q, v]| {
+            flex_dyn::nonlinear_effects(m, d, &q, &v)
+        })
     }
 
     /// Coriolis and centrifugal torques c(q, v) (no gravity).
@@ -502,12 +506,10 @@ impl PyModel {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         v: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let [q, v] = self.vectors([(q, "q"), (v, "v")])?;
-        let c = self.run(py, self.nv(), move |m, d| {
-            Ok(flex_dyn::coriolis(m, d, &q, &v)?.as_slice().to_vec())
-        })?;
-        Ok(array1(py, &c))
+    ) -> PyResult<Array<'py>> {
+        self.vector_result(py, self.nv(), [(q, "q"), (v, "v")], |m, d, [q, v]| {
+            flex_dyn::coriolis(m, d, &q, &v)
+        })
     }
 
     /// Forward dynamics a = M(q)^-1 (tau - c(q, v) - g(q)).
@@ -518,15 +520,12 @@ impl PyModel {
         q: &Bound<'py, PyAny>,
         v: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let [q, v, tau] = self.vectors([(q, "q"), (v, "v"), (tau, "tau")])?;
+    ) -> PyResult<Array<'py>> {
         let n = self.nv();
-        let ddq = self.run(py, n * n, move |m, d| {
-            Ok(flex_dyn::forward_dynamics(m, d, &q, &v, &tau)?
-                .as_slice()
-                .to_vec())
-        })?;
-        Ok(array1(py, &ddq))
+        let args = [(q, "q"), (v, "v"), (tau, "tau")];
+        self.vector_result(py, n * n, args, |m, d, [q, v, tau]| {
+            flex_dyn::forward_dynamics(m, d, &q, &v, &tau)
+        })
     }
 
     /// World placement of every frame as a 4x4 homogeneous transform, keyed by frame name.

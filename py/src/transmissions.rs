@@ -5,20 +5,21 @@
 //! (→ float64 arrays of the same shape, evaluated element by element). A NaN/inf φ raises
 //! `ValueError`, a φ outside the domain (VSA-II: |C sin(φ/2)| ≥ 1) `OutOfDomainError`.
 
-use std::sync::{Arc, Mutex, PoisonError};
+use std::sync::{Arc, Mutex};
 
 use flex_ctrl::{
     AntagonisticNewton, AntagonisticSolution, CtrlError, Cubic, Linear, NewtonOptions,
     SharedTransmission, Transmission, TransmissionEval, VsaII,
 };
+use numpy::IntoPyArray;
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{AllowTypeChange, IntoPyArray, PyArrayLikeDyn};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
-use crate::convert::{fixed, scalar};
+use crate::convert::{fixed, float_array, scalar};
 use crate::errors::OrRaise;
+use crate::wrapped::lock;
 
 /// Any of the three Python transmission classes, as one Rust [`Transmission`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -143,14 +144,7 @@ fn map_phi<'py, const K: usize>(
             .try_into()
             .map_err(|_| PyRuntimeError::new_err("internal error: result count"));
     }
-    let array: PyArrayLikeDyn<'py, f64, AllowTypeChange> = phi.extract().map_err(|e: PyErr| {
-        let message = format!("phi: cannot convert to a float64 array: {e}");
-        if e.is_instance_of::<PyTypeError>(py) {
-            PyTypeError::new_err(message)
-        } else {
-            PyValueError::new_err(message)
-        }
-    })?;
+    let array = float_array(phi, || "phi: cannot convert to a float64 array".to_string())?;
     let view = array.as_array();
     let shape = view.shape().to_vec();
     let mut columns: [Vec<f64>; K] = std::array::from_fn(|_| Vec::with_capacity(view.len()));
@@ -171,17 +165,59 @@ fn map_phi<'py, const K: usize>(
         .map_err(|_| PyRuntimeError::new_err("internal error: result count"))
 }
 
+/// A transmission class: `PyName("Name", RustType)(param, ...)` with the Rust constructor
+/// `RustType::new(param, ...)` (floats) and `__repr__` `Name(param=..., ...)`, then
+/// `getters { name, ... }` reading the float `name()` of the characteristic.
 macro_rules! transmission_class {
-    ($ty:ty, { $($extra:tt)* }) => {
-        impl $ty {
+    (
+        $(#$doc:tt)*
+        $py_ty:ident($name:literal, $law:ident)($first:ident $(, $param:ident)*);
+        getters { $($(#$getter_doc:tt)* $getter:ident),* $(,)? }
+    ) => {
+        $(#$doc)*
+        #[pyclass(frozen, module = "flexjoint", name = $name)]
+        pub struct $py_ty {
+            inner: $law,
+        }
+
+        impl $py_ty {
             fn transmission(&self) -> AnyTransmission {
                 AnyTransmission::from(self.inner)
             }
         }
 
+        impl From<$law> for AnyTransmission {
+            fn from(t: $law) -> Self {
+                AnyTransmission::$law(t)
+            }
+        }
+
         #[pymethods]
-        impl $ty {
-            $($extra)*
+        impl $py_ty {
+            #[new]
+            fn new(py: Python<'_>, $first: f64 $(, $param: f64)*) -> PyResult<Self> {
+                $law::new($first $(, $param)*)
+                    .map(|inner| Self { inner })
+                    .or_raise(py)
+            }
+
+            $(
+                $(#$getter_doc)*
+                #[getter]
+                fn $getter(&self) -> f64 {
+                    self.inner.$getter()
+                }
+            )*
+
+            fn __repr__(&self) -> String {
+                format!(
+                    concat!(
+                        $name, "(", stringify!($first), "={}",
+                        $(", ", stringify!($param), "={}",)* ")"
+                    ),
+                    self.inner.$first() $(, self.inner.$param())*
+                )
+            }
 
             /// The flexibility torque tau_e(phi) (link side +tau_e, motor side -tau_e).
             fn torque<'py>(
@@ -256,110 +292,38 @@ macro_rules! transmission_class {
     };
 }
 
-impl From<Linear> for AnyTransmission {
-    fn from(t: Linear) -> Self {
-        AnyTransmission::Linear(t)
+transmission_class! {
+    /// Linear elasticity tau_e = K phi, sigma = K (Sect. 2 of the paper).
+    PyLinear("Linear", Linear)(k);
+    getters {
+        /// The stiffness K.
+        k,
     }
 }
 
-impl From<Cubic> for AnyTransmission {
-    fn from(t: Cubic) -> Self {
-        AnyTransmission::Cubic(t)
+transmission_class! {
+    /// Cubic flexibility tau_e = K phi + Kc phi^3, sigma = K + 3 Kc phi^2 (eq. (29)).
+    PyCubic("Cubic", Cubic)(k, kc);
+    getters {
+        /// The linear coefficient K.
+        k,
+        /// The cubic coefficient Kc.
+        kc,
     }
 }
 
-impl From<VsaII> for AnyTransmission {
-    fn from(t: VsaII) -> Self {
-        AnyTransmission::VsaII(t)
+transmission_class! {
+    /// The VSA-II characteristic tau_e = 2 K beta beta' (Sect. 5.2).
+    PyVsaII("VsaII", VsaII)(k, c);
+    getters {
+        /// The spring stiffness K.
+        k,
+        /// The geometric parameter C (> 1).
+        c,
+        /// Half-width 2 asin(1/C) of the domain |phi| < phi_max.
+        phi_max,
     }
 }
-
-/// Linear elasticity tau_e = K phi, sigma = K (Sect. 2 of the paper).
-#[pyclass(frozen, module = "flexjoint", name = "Linear")]
-pub struct PyLinear {
-    inner: Linear,
-}
-
-transmission_class!(PyLinear, {
-    #[new]
-    fn new(py: Python<'_>, k: f64) -> PyResult<Self> {
-        Linear::new(k).map(|inner| Self { inner }).or_raise(py)
-    }
-
-    /// The stiffness K.
-    #[getter]
-    fn k(&self) -> f64 {
-        self.inner.k()
-    }
-
-    fn __repr__(&self) -> String {
-        format!("Linear(k={})", self.inner.k())
-    }
-});
-
-/// Cubic flexibility tau_e = K phi + Kc phi^3, sigma = K + 3 Kc phi^2 (eq. (29)).
-#[pyclass(frozen, module = "flexjoint", name = "Cubic")]
-pub struct PyCubic {
-    inner: Cubic,
-}
-
-transmission_class!(PyCubic, {
-    #[new]
-    fn new(py: Python<'_>, k: f64, kc: f64) -> PyResult<Self> {
-        Cubic::new(k, kc).map(|inner| Self { inner }).or_raise(py)
-    }
-
-    /// The linear coefficient K.
-    #[getter]
-    fn k(&self) -> f64 {
-        self.inner.k()
-    }
-
-    /// The cubic coefficient Kc.
-    #[getter]
-    fn kc(&self) -> f64 {
-        self.inner.kc()
-    }
-
-    fn __repr__(&self) -> String {
-        format!("Cubic(k={}, kc={})", self.inner.k(), self.inner.kc())
-    }
-});
-
-/// The VSA-II characteristic tau_e = 2 K beta beta' (Sect. 5.2).
-#[pyclass(frozen, module = "flexjoint", name = "VsaII")]
-pub struct PyVsaII {
-    inner: VsaII,
-}
-
-transmission_class!(PyVsaII, {
-    #[new]
-    fn new(py: Python<'_>, k: f64, c: f64) -> PyResult<Self> {
-        VsaII::new(k, c).map(|inner| Self { inner }).or_raise(py)
-    }
-
-    /// The spring stiffness K.
-    #[getter]
-    fn k(&self) -> f64 {
-        self.inner.k()
-    }
-
-    /// The geometric parameter C (> 1).
-    #[getter]
-    fn c(&self) -> f64 {
-        self.inner.c()
-    }
-
-    /// Half-width 2 asin(1/C) of the domain |phi| < phi_max.
-    #[getter]
-    fn phi_max(&self) -> f64 {
-        self.inner.phi_max()
-    }
-
-    fn __repr__(&self) -> String {
-        format!("VsaII(k={}, c={})", self.inner.k(), self.inner.c())
-    }
-});
 
 fn solve(
     py: Python<'_>,
@@ -434,7 +398,7 @@ pub struct PyAntagonisticNewton {
 
 impl PyAntagonisticNewton {
     fn with<R>(&self, f: impl FnOnce(&mut AntagonisticNewton) -> R) -> R {
-        f(&mut self.inner.lock().unwrap_or_else(PoisonError::into_inner))
+        f(&mut lock(&self.inner))
     }
 }
 
