@@ -68,12 +68,20 @@ impl GravityCancellation {
         let d = &self.drives;
         for ((out, (g, (dg, ddg))), (k, (b, dth))) in self
             .tau_g
+            .as_mut_slice()
             .iter_mut()
-            .zip(g.iter().zip(dg.iter().zip(ddg.iter())))
             .zip(
-                d.stiffness()
+                g.as_slice()
                     .iter()
-                    .zip(d.motor_inertia().iter().zip(d.motor_damping().iter())),
+                    .zip(dg.as_slice().iter().zip(ddg.as_slice().iter())),
+            )
+            .zip(
+                d.stiffness().as_slice().iter().zip(
+                    d.motor_inertia()
+                        .as_slice()
+                        .iter()
+                        .zip(d.motor_damping().as_slice().iter()),
+                ),
             )
         {
             *out = g + dth / k * dg + b / k * ddg;
@@ -88,7 +96,13 @@ impl GravityCancellation {
         s.check(n)?;
         check_input("tau0", tau0, n)?;
         self.update(s)?;
-        for ((t, g), t0) in self.tau.iter_mut().zip(self.tau_g.iter()).zip(tau0) {
+        for ((t, g), t0) in self
+            .tau
+            .as_mut_slice()
+            .iter_mut()
+            .zip(self.tau_g.as_slice().iter())
+            .zip(tau0)
+        {
             *t = g + t0;
         }
         check_output("torque", &self.tau)?;
@@ -200,23 +214,26 @@ impl CancellingPd {
         let k = self.cancel.drives.stiffness();
         for ((((t0, qd), (th, w)), (g, dg)), ((k, kp), kd)) in self
             .tau0
+            .as_mut_slice()
             .iter_mut()
-            .zip(self.q_d.iter())
+            .zip(self.q_d.as_slice().iter())
             .zip(s.theta.iter().zip(s.dtheta))
-            .zip(data.g.iter().zip(data.dg.iter()))
+            .zip(data.g.as_slice().iter().zip(data.dg.as_slice().iter()))
             .zip(
-                k.iter()
-                    .zip(self.gains.kp().iter())
-                    .zip(self.gains.kd().iter()),
+                k.as_slice()
+                    .iter()
+                    .zip(self.gains.kp().as_slice().iter())
+                    .zip(self.gains.kd().as_slice().iter()),
             )
         {
             *t0 = kp * (qd - th + g / k) - kd * (w - dg / k);
         }
         for ((t, g), t0) in self
             .tau
+            .as_mut_slice()
             .iter_mut()
-            .zip(self.cancel.tau_g.iter())
-            .zip(self.tau0.iter())
+            .zip(self.cancel.tau_g.as_slice().iter())
+            .zip(self.tau0.as_slice().iter())
         {
             *t = g + t0;
         }
@@ -242,9 +259,10 @@ impl CancellingPd {
         let g = flex_dyn::gravity(model, &mut data, self.q_d.as_slice())?;
         let mut theta = self.q_d.clone();
         for ((th, g), k) in theta
+            .as_mut_slice()
             .iter_mut()
-            .zip(g.iter())
-            .zip(self.cancel.drives.stiffness().iter())
+            .zip(g.as_slice().iter())
+            .zip(self.cancel.drives.stiffness().as_slice().iter())
         {
             *th += g / k;
         }

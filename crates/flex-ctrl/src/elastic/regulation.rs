@@ -60,10 +60,11 @@ impl MotorPdCore {
         self.g_d.copy_from(g);
         for (((t, q), g), k) in self
             .theta_d
+            .as_mut_slice()
             .iter_mut()
             .zip(q_d)
-            .zip(self.g_d.iter())
-            .zip(self.drives.stiffness().iter())
+            .zip(self.g_d.as_slice().iter())
+            .zip(self.drives.stiffness().as_slice().iter())
         {
             *t = q + g / k;
         }
@@ -79,11 +80,17 @@ impl MotorPdCore {
         } else {
             &self.q_d
         };
-        let gains = self.gains.kp().iter().zip(self.gains.kd().iter());
+        let gains = self
+            .gains
+            .kp()
+            .as_slice()
+            .iter()
+            .zip(self.gains.kd().as_slice().iter());
         for (i, ((t, (x, (th, w))), (kp, kd))) in self
             .tau
+            .as_mut_slice()
             .iter_mut()
-            .zip(target.iter().zip(s.theta.iter().zip(s.dtheta)))
+            .zip(target.as_slice().iter().zip(s.theta.iter().zip(s.dtheta)))
             .zip(gains)
             .enumerate()
         {
@@ -216,10 +223,11 @@ impl PdOnlineGravity {
         check_input("theta", s.theta, n)?;
         for (((t, th), g), k) in self
             .theta_tilde
+            .as_mut_slice()
             .iter_mut()
             .zip(s.theta)
-            .zip(self.core.g_d.iter())
-            .zip(self.core.drives.stiffness().iter())
+            .zip(self.core.g_d.as_slice().iter())
+            .zip(self.core.drives.stiffness().as_slice().iter())
         {
             *t = th - g / k;
         }
@@ -349,10 +357,11 @@ impl PdQuasiStatic {
         let mut norm = 0.0f64;
         for ((((r, g), k), x), th) in self
             .residual
+            .as_mut_slice()
             .iter_mut()
-            .zip(g.iter())
-            .zip(self.core.drives.stiffness().iter())
-            .zip(x.iter())
+            .zip(g.as_slice().iter())
+            .zip(self.core.drives.stiffness().as_slice().iter())
+            .zip(x.as_slice().iter())
             .zip(theta)
         {
             *r = g + k * (x - th);
@@ -416,7 +425,12 @@ impl PdQuasiStatic {
                 });
             }
         }
-        for (s, r) in self.step.iter_mut().zip(self.residual.iter()) {
+        for (s, r) in self
+            .step
+            .as_mut_slice()
+            .iter_mut()
+            .zip(self.residual.as_slice().iter())
+        {
             *s = -r;
         }
         flex_dyn::cholesky_solve_in_place(&self.chol, self.step.as_mut_slice())?;
@@ -424,9 +438,10 @@ impl PdQuasiStatic {
         let cap = if len > 0.5 { 0.5 / len } else { 1.0 };
         for ((t, q), s) in self
             .trial
+            .as_mut_slice()
             .iter_mut()
-            .zip(self.q_bar.iter())
-            .zip(self.step.iter())
+            .zip(self.q_bar.as_slice().iter())
+            .zip(self.step.as_slice().iter())
         {
             *t = q + cap * s;
         }
@@ -437,7 +452,7 @@ impl PdQuasiStatic {
     fn newton(&mut self, theta: &[f64]) -> Result<usize> {
         let scale = theta
             .iter()
-            .zip(self.core.drives.stiffness().iter())
+            .zip(self.core.drives.stiffness().as_slice().iter())
             .fold(1.0f64, |m, (t, k)| m.max((t * k).abs()));
         let tol = self.options.tolerance * scale;
         let mut norm = self.residual_at(false, theta)?;
@@ -455,12 +470,17 @@ impl PdQuasiStatic {
             let jac =
                 gravity_jacobian(&self.core.model, &mut self.core.data, self.q_bar.as_slice())?;
             self.jac.copy_from(jac);
-            for (i, k) in self.core.drives.stiffness().iter().enumerate() {
+            for (i, k) in self.core.drives.stiffness().as_slice().iter().enumerate() {
                 if let Some(d) = self.jac.get_mut((i, i)) {
                     *d += k;
                 }
             }
-            for (s, r) in self.step.iter_mut().zip(self.residual.iter()) {
+            for (s, r) in self
+                .step
+                .as_mut_slice()
+                .iter_mut()
+                .zip(self.residual.as_slice().iter())
+            {
                 *s = -r;
             }
             self.shifted.copy_from(&self.jac);
@@ -477,9 +497,10 @@ impl PdQuasiStatic {
             while newton_ok && lambda >= 1e-4 {
                 for ((t, q), s) in self
                     .trial
+                    .as_mut_slice()
                     .iter_mut()
-                    .zip(self.q_bar.iter())
-                    .zip(self.step.iter())
+                    .zip(self.q_bar.as_slice().iter())
+                    .zip(self.step.as_slice().iter())
                 {
                     *t = q + lambda * s;
                 }

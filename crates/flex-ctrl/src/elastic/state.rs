@@ -82,11 +82,12 @@ pub(crate) fn link_acceleration(
 ) -> Result<()> {
     nonlinear_effects(model, data, q, dq)?;
     for ((((out, nle), d), v), t) in qdd
+        .as_mut_slice()
         .iter_mut()
-        .zip(data.nle.iter())
-        .zip(d_q.iter())
+        .zip(data.nle.as_slice().iter())
+        .zip(d_q.as_slice().iter())
         .zip(dq)
-        .zip(tau_link.iter())
+        .zip(tau_link.as_slice().iter())
     {
         *out = -nle - d * v - t;
     }
@@ -134,8 +135,9 @@ impl LinkWork {
     ) -> Result<()> {
         for (((t, k), q), th) in self
             .tau_link
+            .as_mut_slice()
             .iter_mut()
-            .zip(drives.stiffness().iter())
+            .zip(drives.stiffness().as_slice().iter())
             .zip(s.q)
             .zip(s.theta)
         {
@@ -171,12 +173,13 @@ impl LinkWork {
         )?;
         for (((((out, k), d_q), (v, w)), a), d) in self
             .q3
+            .as_mut_slice()
             .iter_mut()
-            .zip(drives.stiffness().iter())
-            .zip(drives.link_damping().iter())
+            .zip(drives.stiffness().as_slice().iter())
+            .zip(drives.link_damping().as_slice().iter())
             .zip(s.dq.iter().zip(s.dtheta))
-            .zip(self.qdd.iter())
-            .zip(self.data.dtau.iter())
+            .zip(self.qdd.as_slice().iter())
+            .zip(self.data.dtau.as_slice().iter())
         {
             *out = k * (w - v) - d_q * a - d;
         }

@@ -113,10 +113,15 @@ impl FeedbackLinearization {
         let [k0, k1, k2, k3] = self.gains.gains();
         let w = &self.work;
         for (v, (qd, dqd, ddqd, d3qd, d4qd), (q, dq, ddq, d3q), (k0, k1, k2, k3)) in izip!(
-            self.v.iter_mut(),
+            self.v.as_mut_slice().iter_mut(),
             izip!(r.q, r.dq, r.ddq, r.d3q, r.d4q),
-            izip!(s.q, s.dq, w.qdd.iter(), w.q3.iter()),
-            izip!(k0.iter(), k1.iter(), k2.iter(), k3.iter()),
+            izip!(s.q, s.dq, w.qdd.as_slice().iter(), w.q3.as_slice().iter()),
+            izip!(
+                k0.as_slice().iter(),
+                k1.as_slice().iter(),
+                k2.as_slice().iter(),
+                k3.as_slice().iter()
+            ),
         ) {
             *v = d4qd + k3 * (d3qd - d3q) + k2 * (ddqd - ddq) + k1 * (dqd - dq) + k0 * (qd - q);
         }
@@ -135,15 +140,20 @@ impl FeedbackLinearization {
         )?;
         let dr = &self.drives;
         for (t, (b, k, d_q, d_th), (v, w, qdd, q3), (tau, ddtau)) in izip!(
-            self.tau.iter_mut(),
+            self.tau.as_mut_slice().iter_mut(),
             izip!(
-                dr.motor_inertia().iter(),
-                dr.stiffness().iter(),
-                dr.link_damping().iter(),
-                dr.motor_damping().iter()
+                dr.motor_inertia().as_slice().iter(),
+                dr.stiffness().as_slice().iter(),
+                dr.link_damping().as_slice().iter(),
+                dr.motor_damping().as_slice().iter()
             ),
-            izip!(s.dq, s.dtheta, self.work.qdd.iter(), self.work.q3.iter()),
-            izip!(d.tau.iter(), d.ddtau.iter()),
+            izip!(
+                s.dq,
+                s.dtheta,
+                self.work.qdd.as_slice().iter(),
+                self.work.q3.as_slice().iter()
+            ),
+            izip!(d.tau.as_slice().iter(), d.ddtau.as_slice().iter()),
         ) {
             *t = tau + d_q * v + d_th * w + b * qdd + b / k * (ddtau + d_q * q3);
         }
@@ -218,18 +228,22 @@ impl Feedforward {
         let dr = &self.drives;
         for ((t, th, w), (b, k, d_q, d_th), (q, dq, ddq, d3q), (tau, dtau, ddtau)) in izip!(
             izip!(
-                self.tau_d.iter_mut(),
-                self.theta_d.iter_mut(),
-                self.dtheta_d.iter_mut()
+                self.tau_d.as_mut_slice().iter_mut(),
+                self.theta_d.as_mut_slice().iter_mut(),
+                self.dtheta_d.as_mut_slice().iter_mut()
             ),
             izip!(
-                dr.motor_inertia().iter(),
-                dr.stiffness().iter(),
-                dr.link_damping().iter(),
-                dr.motor_damping().iter()
+                dr.motor_inertia().as_slice().iter(),
+                dr.stiffness().as_slice().iter(),
+                dr.link_damping().as_slice().iter(),
+                dr.motor_damping().as_slice().iter()
             ),
             izip!(r.q, r.dq, r.ddq, r.d3q),
-            izip!(d.tau.iter(), d.dtau.iter(), d.ddtau.iter()),
+            izip!(
+                d.tau.as_slice().iter(),
+                d.dtau.as_slice().iter(),
+                d.ddtau.as_slice().iter()
+            ),
         ) {
             *th = q + (tau + d_q * dq) / k;
             *w = dq + (dtau + d_q * ddq) / k;
@@ -277,10 +291,17 @@ impl LinearTracking {
         s.check(n)?;
         let out = self.ff.compute(r)?;
         for (t, (tau_d, th_d, w_d), (th, w), (kp, kd)) in izip!(
-            self.tau.iter_mut(),
-            izip!(out.tau.iter(), out.theta.iter(), out.dtheta.iter()),
+            self.tau.as_mut_slice().iter_mut(),
+            izip!(
+                out.tau.as_slice().iter(),
+                out.theta.as_slice().iter(),
+                out.dtheta.as_slice().iter()
+            ),
             izip!(s.theta, s.dtheta),
-            izip!(self.gains.kp().iter(), self.gains.kd().iter()),
+            izip!(
+                self.gains.kp().as_slice().iter(),
+                self.gains.kd().as_slice().iter()
+            ),
         ) {
             *t = tau_d + kp * (th_d - th) + kd * (w_d - w);
         }
