@@ -56,11 +56,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let x = robot.state();
         let state = ElasticState::from_flat(x, n)?;
         // Pick the law: regulate until t = 1 s, then track.
-        let active = usize::from(t >= 1.0);
+        let tracking = t >= 1.0;
+        let [regulate, track] = &mut laws;
+        let law = if tracking { track } else { regulate };
         motion.sample_into(t, &mut sample)?;
         let cmd = Command::at(t).with_reference(sample.view());
-        laws[active].compute_into(&state, &cmd, &mut tau)?; // allocation-free
-        if active == 1 {
+        law.compute_into(&state, &cmd, &mut tau)?; // allocation-free
+        if tracking {
             let e = state
                 .q
                 .iter()
@@ -73,16 +75,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             robot.step_with_input(&tau)?;
         }
     }
-    let q = &robot.state()[..n];
-    let final_error = q
+    let final_error = ElasticState::from_flat(robot.state(), n)?
+        .q
         .iter()
         .zip(goal)
         .fold(0.0f64, |m, (q, g)| m.max((q - g).abs()));
     println!(
         "law switch at t = 1 s ({} -> {}): max tracking error {worst_tracking:.2e} rad, \
          final error {final_error:.2e} rad",
-        laws[0].kind(),
-        laws[1].kind()
+        laws.first().map_or("", |l| l.kind()),
+        laws.last().map_or("", |l| l.kind())
     );
     assert!(final_error < 1e-2, "the arm did not reach the goal");
     Ok(())

@@ -320,3 +320,46 @@ impl ReferenceSignal for TrajectoryLog {
         Ok(())
     }
 }
+
+/// A controller that returns the last input pushed into it: push-style stepping, where the
+/// application computes the torque itself (hardware-in-the-loop style tests) and the plant
+/// is advanced with it held. Use [`crate::Sim::step_with_input`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeldInput {
+    u: Vec<f64>,
+}
+
+impl HeldInput {
+    /// An input of size `n`, initially zero.
+    pub fn new(n: usize) -> Self {
+        Self { u: vec![0.0; n] }
+    }
+
+    /// Replaces the held input (same size; the integrator rejects a non-finite one at the
+    /// next step). Allocation free.
+    ///
+    /// # Errors
+    /// `DimensionMismatch`.
+    pub fn set(&mut self, u: &[f64]) -> Result<()> {
+        check_len("input", self.u.len(), u.len())?;
+        self.u.copy_from_slice(u);
+        Ok(())
+    }
+
+    /// The held input.
+    pub fn value(&self) -> &[f64] {
+        &self.u
+    }
+}
+
+impl Controller for HeldInput {
+    fn input_dim(&self) -> usize {
+        self.u.len()
+    }
+
+    fn compute(&mut self, _t: f64, _x: &[f64], u: &mut [f64]) -> Result<()> {
+        check_len("controller input", self.u.len(), u.len())?;
+        u.copy_from_slice(&self.u);
+        Ok(())
+    }
+}

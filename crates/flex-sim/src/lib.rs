@@ -26,8 +26,8 @@ pub mod sink;
 
 pub use error::{Result, SimError};
 pub use laws::{
-    AntagonisticLawController, BoxedTrajectory, LawController, SignalController, TrajectoryLog,
-    VsLawController,
+    AntagonisticLawController, BoxedTrajectory, HeldInput, LawController, SignalController,
+    TrajectoryLog, VsLawController,
 };
 pub use mcap_sink::{
     McapCompression, McapLog, McapOptions, McapSink, read_mcap, read_mcap_lenient,

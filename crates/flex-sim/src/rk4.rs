@@ -325,6 +325,13 @@ impl Rk4 {
         }
     }
 
+    /// Declares that the controller's output changed without the state changing (a new
+    /// command pushed into a [`crate::HeldInput`]): the cached input is recomputed at the next
+    /// evaluation, in both modes.
+    pub fn input_changed(&mut self) {
+        self.u_valid = false;
+    }
+
     /// The input applied at the current (tₖ, xₖ): the value held since the last control
     /// instant (sampled), or k(tₖ, xₖ) (continuous). Calls the controller only if that value is
     /// not known yet — at most once per control instant; the next [`Rk4::step`] reuses it as
@@ -714,6 +721,20 @@ impl<P: Plant, C: Controller> Sim<P, C> {
             records,
             t_end: self.t(),
         })
+    }
+}
+
+impl<P: Plant> Sim<P, crate::laws::HeldInput> {
+    /// Push-style stepping: holds `u` (the application's own torque) and advances one RK4
+    /// step with it, in either control mode (the new input takes effect at once).
+    /// Allocation free.
+    ///
+    /// # Errors
+    /// `DimensionMismatch` / `NonFinite` for a bad `u`; errors of the step.
+    pub fn step_with_input(&mut self, u: &[f64]) -> Result<()> {
+        self.controller.set(u)?;
+        self.rk4.input_changed();
+        self.step()
     }
 }
 

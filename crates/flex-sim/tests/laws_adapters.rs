@@ -231,3 +231,35 @@ fn nonlinear_and_antagonistic_plants_reduce_to_the_elastic_one() {
     let mut short = vec![0.0; 4 * n - 1];
     assert!(elastic.derivative(0.0, &x, &u, &mut short).is_err());
 }
+
+#[test]
+fn push_style_stepping_holds_the_pushed_input() {
+    let link = samples::single_link().unwrap();
+    let drives = ElasticDrives::uniform(1, 50.0, 100.0, 0.1, 1.0).unwrap();
+    let plant = || ElasticPlant::new(&link, &drives).unwrap();
+    let constant = |u: f64| SignalController::new(flex_ctrl::Constant::new(&[u]).unwrap());
+    for mode in [
+        ControlMode::Continuous,
+        ControlMode::Sampled { period: 1e-3 },
+    ] {
+        let mut pushed =
+            Sim::new(plant(), flex_sim::HeldInput::new(1), &[0.0; 4], 1e-4, mode).unwrap();
+        let mut first = Sim::new(plant(), constant(2.0), &[0.0; 4], 1e-4, mode).unwrap();
+        for _ in 0..500 {
+            pushed.step_with_input(&[2.0]).unwrap();
+            first.step().unwrap();
+        }
+        assert_eq!(pushed.state(), first.state(), "{mode:?}");
+        // A new input takes effect at once (no stale cached input), in both modes.
+        let mut second = Sim::new(plant(), constant(-1.0), pushed.state(), 1e-4, mode).unwrap();
+        for _ in 0..500 {
+            pushed.step_with_input(&[-1.0]).unwrap();
+            second.step().unwrap();
+        }
+        assert_eq!(pushed.state(), second.state(), "{mode:?}");
+        assert_eq!(pushed.current_input().unwrap(), &[-1.0]);
+        assert_eq!(allocations(|| pushed.step_with_input(&[0.5]).unwrap()), 0);
+        assert!(pushed.step_with_input(&[1.0, 2.0]).is_err());
+        assert!(pushed.step_with_input(&[f64::NAN]).is_err());
+    }
+}
