@@ -20,7 +20,7 @@ use crate::laws::{LawController, SignalController, TrajectoryLog};
 use crate::plants::{ElasticPlant, without_gravity};
 
 mod flexible;
-use crate::rk4::{ControlMode, Controller, Sim, TwinSim};
+use crate::rk4::{ControlMode, Controller, ReferenceSignal, Sim, TwinSim};
 use crate::sink::{Meta, Sink};
 
 /// A scenario's name, one-line description and defaults.
@@ -335,6 +335,30 @@ where
     }
 }
 
+/// The gravity-loaded robot and its gravity-free twin, each a (plant, controller) pair,
+/// starting together from `x0` with the scenario's dt and control mode; `reference` is logged
+/// with the robot.
+fn twin_pair<P1, C1, P2, C2>(
+    cfg: &Config,
+    robot: (P1, C1),
+    twin: (P2, C2),
+    x0: &[f64],
+    reference: Option<Box<dyn ReferenceSignal + Send>>,
+) -> Result<TwinSim<P1, C1, P2, C2>>
+where
+    P1: crate::rk4::Plant,
+    C1: Controller,
+    P2: crate::rk4::Plant,
+    C2: Controller,
+{
+    let mut robot = Sim::new(robot.0, robot.1, x0, cfg.dt, cfg.mode)?;
+    if let Some(r) = reference {
+        robot = robot.with_reference(r);
+    }
+    let twin = Sim::new(twin.0, twin.1, x0, cfg.dt, cfg.mode)?;
+    TwinSim::new(robot, twin)
+}
+
 /// Run a twin simulation, tracking max |q − q₀| (first `n` state entries) over every step and
 /// calling `each(t, robot_state, twin_state)` on every step.
 fn run_twin<P1, C1, P2, C2>(
@@ -443,22 +467,13 @@ fn elastic_cancel(
     };
     let robot_ctrl = LawController::new(law).with_tau0(tau0.clone())?;
     let twin_ctrl = SignalController::new(tau0);
-    let x0 = [0.0; 4];
-    let robot = Sim::new(
-        ElasticPlant::new(&model, &drives)?,
-        robot_ctrl,
-        &x0,
-        cfg.dt,
-        cfg.mode,
+    let mut ts = twin_pair(
+        cfg,
+        (ElasticPlant::new(&model, &drives)?, robot_ctrl),
+        (ElasticPlant::new(&free, &drives)?, twin_ctrl),
+        &[0.0; 4],
+        None,
     )?;
-    let twin = Sim::new(
-        ElasticPlant::new(&free, &drives)?,
-        twin_ctrl,
-        &x0,
-        cfg.dt,
-        cfg.mode,
-    )?;
-    let mut ts = TwinSim::new(robot, twin)?;
     sink.begin(&meta(cfg, &model))?;
     let (max_err, steps, t_end) = run_twin(cfg, &mut ts, 1, sink, progress, |_, _, _| {})?;
     let criterion = if link_gravity_only {
@@ -554,23 +569,13 @@ fn elastic_pd(
     let robot_ctrl = LawController::new(law);
     // The gravity-free twin under the plain motor PD τ₀ = k_P(q_d − θ₀) − k_D θ̇₀.
     let twin_ctrl = LawController::new(MotorPd::new(&free, &drives, &gains, &q_d)?);
-    let x0 = [0.0; 4];
-    let robot = Sim::new(
-        ElasticPlant::new(&model, &drives)?,
-        robot_ctrl,
-        &x0,
-        cfg.dt,
-        cfg.mode,
-    )?
-    .with_reference(Box::new(TrajectoryLog::new(Constant::new(&q_d)?)));
-    let twin = Sim::new(
-        ElasticPlant::new(&free, &drives)?,
-        twin_ctrl,
-        &x0,
-        cfg.dt,
-        cfg.mode,
+    let mut ts = twin_pair(
+        cfg,
+        (ElasticPlant::new(&model, &drives)?, robot_ctrl),
+        (ElasticPlant::new(&free, &drives)?, twin_ctrl),
+        &[0.0; 4],
+        Some(Box::new(TrajectoryLog::new(Constant::new(&q_d)?))),
     )?;
-    let mut ts = TwinSim::new(robot, twin)?;
     sink.begin(&meta(cfg, &model))?;
     let mut fig = StepFigures::new(0.0, q_d[0]);
     let mut twin_fig = StepFigures::new(0.0, q_d[0]);
@@ -669,6 +674,24 @@ fn tracking_run(
     Ok((initial, after, last_second, stats.steps, stats.t_end))
 }
 
+/// `q + dq` element by element.
+pub(crate) fn offset(q: &[f64], dq: &[f64]) -> Vec<f64> {
+    q.iter().zip(dq).map(|(q, e)| q + e).collect()
+}
+
+/// The motor positions that hold the links still at `q` against gravity with linear springs
+/// of stiffness `k`: θ = q + K⁻¹g(q), the static equilibrium of (1–2) of
+/// 000_daacad520e10b47d.txt (allocates; for initial states).
+pub(crate) fn loaded_motors(model: &Model, q: &[f64], k: &[f64]) -> Result<Vec<f64>> {
+    let mut data = Data::new(model);
+    let g = gravity(model, &mut data, q)?;
+    Ok(q.iter()
+        .zip(g.as_slice())
+        .zip(k)
+        .map(|((q, g), k)| q + g / k)
+        .collect())
+}
+
 /// The reference of `elastic-fl` and `vsa-fl`: q_d = c + a sin(ω t + φ) per joint on the
 /// planar two-link arm.
 pub(crate) fn two_link_reference() -> Result<Sines> {
@@ -687,19 +710,8 @@ fn elastic_fl(cfg: &Config, sink: &mut dyn Sink, progress: Progress<'_>) -> Resu
     let drives = ElasticDrives::uniform(2, 0.05, 200.0, 0.0, 0.0)?;
     let reference = two_link_reference()?;
     // Start at rest, 0.1 rad away from q_d(0), with the springs statically loaded.
-    let r0 = reference.sample(0.0)?;
-    let q0: Vec<f64> = r0
-        .derivative(0)
-        .iter()
-        .zip([0.1, -0.1])
-        .map(|(q, e)| q + e)
-        .collect();
-    let g = gravity(&model, &mut Data::new(&model), &q0)?.clone();
-    let th0: Vec<f64> = q0
-        .iter()
-        .zip(g.iter())
-        .map(|(q, g)| q + g / 200.0)
-        .collect();
+    let q0 = offset(reference.sample(0.0)?.derivative(0), &[0.1, -0.1]);
+    let th0 = loaded_motors(&model, &q0, &[200.0; 2])?;
     let x0 = [q0, th0, vec![0.0; 2], vec![0.0; 2]].concat();
     let (initial, _after, last, steps, t_end) = tracking_run(
         cfg, &model, &drives, 10.0, &reference, x0, 0.0, sink, progress,

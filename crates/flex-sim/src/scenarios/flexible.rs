@@ -10,9 +10,12 @@ use flex_ctrl::{
     StiffnessDynamics, Trajectory, Transmission, VariableStiffnessFl, VsGains, VsaCancellation,
     VsaII, VsaJoints,
 };
-use flex_dyn::{Data, gravity, samples};
+use flex_dyn::samples;
 
-use super::{Config, Progress, Summary, meta, sect_2_1_input, two_link_reference};
+use super::{
+    Config, Progress, Summary, loaded_motors, meta, offset, sect_2_1_input, twin_pair,
+    two_link_reference,
+};
 use crate::error::Result;
 use crate::laws::{
     AntagonisticLawController, LawController, SignalController, TrajectoryLog, VsLawController,
@@ -21,7 +24,7 @@ use crate::plants::{
     AntagonisticMotors, AntagonisticPlant, MotorParams, NonlinearPlant, SharedTransmission,
     VariableStiffnessPlant, without_gravity,
 };
-use crate::rk4::{Sim, TwinSim};
+use crate::rk4::Sim;
 use crate::sink::{NullSink, Sink};
 
 /// Sect. 2.1 data shared by Sects. 4–6: B = 50, D_θ = 1, D_q = 0.1 [N·mm units].
@@ -48,22 +51,16 @@ pub(super) fn cubic_cancel(
     let robot_ctrl =
         LawController::new(NonlinearCancellation::new(&model, &joints)?).with_tau0(tau0.clone())?;
     let twin_ctrl = SignalController::new(tau0);
-    let x0 = [0.0; 4];
-    let robot = Sim::new(
-        NonlinearPlant::new(&model, vec![shared.clone()], motors.clone())?,
-        robot_ctrl,
-        &x0,
-        cfg.dt,
-        cfg.mode,
+    let mut ts = twin_pair(
+        cfg,
+        (
+            NonlinearPlant::new(&model, vec![shared.clone()], motors.clone())?,
+            robot_ctrl,
+        ),
+        (NonlinearPlant::new(&free, vec![shared], motors)?, twin_ctrl),
+        &[0.0; 4],
+        None,
     )?;
-    let twin = Sim::new(
-        NonlinearPlant::new(&free, vec![shared], motors)?,
-        twin_ctrl,
-        &x0,
-        cfg.dt,
-        cfg.mode,
-    )?;
-    let mut ts = TwinSim::new(robot, twin)?;
     sink.begin(&meta(cfg, &model))?;
     let (max_err, steps, t_end) = super::run_twin(cfg, &mut ts, 1, sink, progress, |_, _, _| {})?;
     Ok(Summary {
@@ -125,9 +122,13 @@ pub(super) fn vsa_cancel<T: Transmission + Send + Sync + Copy + 'static>(
             motors.clone(),
         )
     };
-    let robot = Sim::new(plant(&model)?, robot_ctrl, &x0, cfg.dt, cfg.mode)?;
-    let twin = Sim::new(plant(&free)?, twin_ctrl, &x0, cfg.dt, cfg.mode)?;
-    let mut ts = TwinSim::new(robot, twin)?;
+    let mut ts = twin_pair(
+        cfg,
+        (plant(&model)?, robot_ctrl),
+        (plant(&free)?, twin_ctrl),
+        &x0,
+        None,
+    )?;
     sink.begin(&meta(cfg, &model))?;
     let mut max_sigma = 0.0f64;
     let mut sigma_err = Ok(());
@@ -219,22 +220,14 @@ pub(super) fn antagonistic_cancel(
         d_theta: [vec![D_THETA], vec![D_THETA]],
         d_q: vec![D_Q],
     };
-    let x0 = [0.0; 6];
-    let robot = Sim::new(
-        AntagonisticPlant::new(&model, [vec![lin(k1)?], vec![lin(k2)?]], motors.clone())?,
-        robot_ctrl,
-        &x0,
-        cfg.dt,
-        cfg.mode,
+    let plant = |m| AntagonisticPlant::new(m, [vec![lin(k1)?], vec![lin(k2)?]], motors.clone());
+    let mut ts = twin_pair(
+        cfg,
+        (plant(&model)?, robot_ctrl),
+        (plant(&free)?, twin_ctrl),
+        &[0.0; 6],
+        None,
     )?;
-    let twin = Sim::new(
-        AntagonisticPlant::new(&free, [vec![lin(k1)?], vec![lin(k2)?]], motors)?,
-        twin_ctrl,
-        &x0,
-        cfg.dt,
-        cfg.mode,
-    )?;
-    let mut ts = TwinSim::new(robot, twin)?;
     sink.begin(&meta(cfg, &model).with_extra("alpha", format!("{alpha:?}")))?;
     // y = α₁θ₁ + α₂θ₂ (50); the state is (q, θ₁, θ₂, q̇, θ̇₁, θ̇₂).
     let motors = |x: &[f64]| match x {
@@ -298,25 +291,14 @@ fn vsa_fl_run<S: StiffnessDynamics + Send + Clone + 'static>(
     // Start at rest 0.1 rad off the reference, springs statically loaded, k 10 % off k_d(0).
     let r0 = reference.sample(0.0)?;
     let k0 = k_ref.sample(0.0)?;
-    let q0: Vec<f64> = r0
-        .derivative(0)
-        .iter()
-        .zip([0.1, -0.1])
-        .map(|(q, e)| q + e)
-        .collect();
+    let q0 = offset(r0.derivative(0), &[0.1, -0.1]);
     let k_init: Vec<f64> = k0
         .derivative(0)
         .iter()
         .zip([1.1, 0.9])
         .map(|(k, f)| k * f)
         .collect();
-    let g = gravity(&model, &mut Data::new(&model), &q0)?.clone();
-    let th0: Vec<f64> = q0
-        .iter()
-        .zip(g.iter())
-        .zip(&k_init)
-        .map(|((q, g), k)| q + g / k)
-        .collect();
+    let th0 = loaded_motors(&model, &q0, &k_init)?;
     let x0 = [
         q0.clone(),
         th0,

@@ -1,0 +1,197 @@
+//! The JSON messages and their JSON schemas written by [`super::McapSink`] (DESIGN §6):
+//! `flexjoint.Sample`, `flexjoint.Reference` and `foxglove.JointStates`, serialized straight
+//! from the borrowed records (no intermediate allocation of the arrays).
+
+use serde::ser::{SerializeSeq, SerializeStruct};
+use serde::{Serialize, Serializer};
+
+use super::{JOINT_STATES_SCHEMA, REFERENCE_SCHEMA, SAMPLE_SCHEMA};
+use crate::sink::Record;
+
+/// Serializes a record as a `flexjoint.Sample` message, all seven fields.
+pub(super) struct SampleOut<'a, 'b>(pub(super) &'a Record<'b>);
+
+impl Serialize for SampleOut<'_, '_> {
+    fn serialize<S: Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
+        let r = self.0;
+        let mut st = s.serialize_struct("Sample", 7)?;
+        st.serialize_field("t", &r.t)?;
+        st.serialize_field("q", r.q)?;
+        st.serialize_field("dq", r.dq)?;
+        st.serialize_field("theta", r.theta)?;
+        st.serialize_field("dtheta", r.dtheta)?;
+        st.serialize_field("tau", r.tau)?;
+        st.serialize_field("stiffness", r.stiffness)?;
+        st.end()
+    }
+}
+
+/// Serializes a record as a `flexjoint.Reference` message: `t` and the non-empty fields.
+pub(super) struct ReferenceOut<'a, 'b>(pub(super) &'a Record<'b>);
+
+impl Serialize for ReferenceOut<'_, '_> {
+    fn serialize<S: Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
+        let r = self.0;
+        let mut st = s.serialize_struct("Reference", 7)?;
+        st.serialize_field("t", &r.t)?;
+        for f in crate::sink::Field::ALL {
+            let v = r.field(f);
+            if v.is_empty() {
+                st.skip_field(f.name())?;
+            } else {
+                st.serialize_field(f.name(), v)?;
+            }
+        }
+        st.end()
+    }
+}
+
+/// Serializes a `foxglove.JointStates` message without building intermediate vectors.
+pub(super) struct JointStatesOut<'a> {
+    pub(super) ns: u64,
+    pub(super) names: &'a [String],
+    pub(super) q: &'a [f64],
+    pub(super) dq: Option<&'a [f64]>,
+}
+
+pub(super) struct Stamp {
+    sec: u64,
+    nsec: u64,
+}
+
+impl Serialize for Stamp {
+    fn serialize<S: Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
+        let mut st = s.serialize_struct("time", 2)?;
+        st.serialize_field("sec", &self.sec)?;
+        st.serialize_field("nsec", &self.nsec)?;
+        st.end()
+    }
+}
+
+pub(super) struct JointsOut<'a>(&'a JointStatesOut<'a>);
+
+pub(super) struct JointOut<'a> {
+    name: &'a str,
+    position: f64,
+    velocity: Option<f64>,
+}
+
+impl Serialize for JointOut<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
+        let mut st = s.serialize_struct("foxglove.JointState", 3)?;
+        st.serialize_field("name", self.name)?;
+        st.serialize_field("position", &self.position)?;
+        match self.velocity {
+            Some(v) => st.serialize_field("velocity", &v)?,
+            None => st.skip_field("velocity")?,
+        }
+        st.end()
+    }
+}
+
+impl Serialize for JointsOut<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
+        let m = self.0;
+        let mut seq = s.serialize_seq(Some(m.q.len()))?;
+        for (i, (name, q)) in m.names.iter().zip(m.q.iter()).enumerate() {
+            seq.serialize_element(&JointOut {
+                name,
+                position: *q,
+                velocity: m.dq.and_then(|d| d.get(i).copied()),
+            })?;
+        }
+        seq.end()
+    }
+}
+
+impl Serialize for JointStatesOut<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
+        let mut st = s.serialize_struct("foxglove.JointStates", 2)?;
+        st.serialize_field(
+            "timestamp",
+            &Stamp {
+                sec: self.ns / 1_000_000_000,
+                nsec: self.ns % 1_000_000_000,
+            },
+        )?;
+        st.serialize_field("joints", &JointsOut(self))?;
+        st.end()
+    }
+}
+
+/// The jsonschema of `flexjoint.Sample` (`required_all`) or `flexjoint.Reference`.
+pub(super) fn sample_schema(required_all: bool) -> serde_json::Value {
+    use serde_json::json;
+    let arr = |d: &str| json!({"type": "array", "items": {"type": "number"}, "description": d});
+    let (title, description, required) = if required_all {
+        (
+            SAMPLE_SCHEMA,
+            "State of a simulated robot with elastic / variable-stiffness joints at one \
+             simulated time (flexjoint, DESIGN §6). Antagonistic joints list motor-side arrays \
+             as all first motors, then all second motors.",
+            json!(["t", "q", "dq", "theta", "dtheta", "tau", "stiffness"]),
+        )
+    } else {
+        (
+            REFERENCE_SCHEMA,
+            "Reference trajectory at one simulated time (flexjoint, DESIGN §6); only the \
+             arrays that apply are present.",
+            json!(["t"]),
+        )
+    };
+    json!({
+        "title": title,
+        "description": description,
+        "type": "object",
+        "properties": {
+            "t": {"type": "number", "description": "Simulated time [s]"},
+            "q": arr("Link positions q [rad or m]"),
+            "dq": arr("Link velocities dq/dt"),
+            "theta": arr("Motor positions theta"),
+            "dtheta": arr("Motor velocities dtheta/dt"),
+            "tau": arr("Motor torques tau (plant input)"),
+            "stiffness": arr("Transmission stiffness sigma = d tau_e / d phi"),
+        },
+        "required": required,
+    })
+}
+
+/// The jsonschema of `foxglove.JointStates` (fields as in Foxglove's published schema).
+pub(super) fn joint_states_schema() -> serde_json::Value {
+    use serde_json::json;
+    let num = |d: &str| json!({"type": "number", "description": d});
+    json!({
+        "title": JOINT_STATES_SCHEMA,
+        "description": "The state of a set of joints at a given time.",
+        "type": "object",
+        "properties": {
+            "timestamp": {
+                "type": "object",
+                "title": "time",
+                "description": "Timestamp of the joint states",
+                "properties": {
+                    "sec": {"type": "integer", "minimum": 0},
+                    "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999},
+                },
+            },
+            "joints": {
+                "type": "array",
+                "description": "Joint states",
+                "items": {
+                    "title": "foxglove.JointState",
+                    "description": "The state of a single joint (revolute or prismatic).",
+                    "type": "object",
+                    "properties": {
+                        "name": {"type": "string", "description": "Joint name"},
+                        "position": num("Joint position [rad or m]"),
+                        "velocity": num("Joint velocity [rad/s or m/s]"),
+                        "acceleration": num("Joint acceleration [rad/s^2 or m/s^2]"),
+                        "effort": num("Joint effort [N m or N]"),
+                    },
+                    "required": ["name"],
+                },
+            },
+        },
+        "required": ["timestamp", "joints"],
+    })
+}

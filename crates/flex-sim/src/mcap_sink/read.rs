@@ -1,0 +1,223 @@
+//! Reading an MCAP file written by [`super::McapSink`] back into memory: the strict
+//! [`read_mcap`] and the crash-tolerant [`read_mcap_lenient`].
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufReader;
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::{JOINT_STATES_TOPIC, io_err, json_err, mcap_err};
+use crate::error::Result;
+use crate::sink::{Channel, ChannelLog, Meta, Record};
+
+/// What a topic of a read-back file looks like.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TopicInfo {
+    /// Schema name (e.g. `"foxglove.JointStates"`).
+    pub schema_name: String,
+    /// Schema encoding (`"jsonschema"`).
+    pub schema_encoding: String,
+    /// The schema itself (the JSON text).
+    pub schema: String,
+    /// Message encoding (`"json"`).
+    pub message_encoding: String,
+    /// The channel's metadata.
+    pub metadata: BTreeMap<String, String>,
+    /// log_time of every message, in file order \[ns\].
+    pub log_times: Vec<u64>,
+    /// publish_time of every message \[ns\].
+    pub publish_times: Vec<u64>,
+    /// Sequence number of every message.
+    pub sequences: Vec<u32>,
+}
+
+impl TopicInfo {
+    /// Number of messages on the topic.
+    pub fn message_count(&self) -> usize {
+        self.log_times.len()
+    }
+}
+
+/// One joint of a read-back `foxglove.JointStates` message.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct JointStateIn {
+    /// Joint name.
+    pub name: String,
+    /// Position, if present.
+    #[serde(default)]
+    pub position: Option<f64>,
+    /// Velocity, if present.
+    #[serde(default)]
+    pub velocity: Option<f64>,
+    /// Acceleration, if present.
+    #[serde(default)]
+    pub acceleration: Option<f64>,
+    /// Effort, if present.
+    #[serde(default)]
+    pub effort: Option<f64>,
+}
+
+/// The `timestamp` of a `foxglove.JointStates` message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub struct StampIn {
+    /// Seconds.
+    pub sec: u64,
+    /// Nanoseconds (0 ..= 999 999 999).
+    pub nsec: u32,
+}
+
+/// A read-back `foxglove.JointStates` message.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct JointStatesIn {
+    /// Timestamp.
+    pub timestamp: StampIn,
+    /// The joints.
+    pub joints: Vec<JointStateIn>,
+}
+
+#[derive(Deserialize)]
+struct SampleIn {
+    t: f64,
+    #[serde(default)]
+    q: Vec<f64>,
+    #[serde(default)]
+    dq: Vec<f64>,
+    #[serde(default)]
+    theta: Vec<f64>,
+    #[serde(default)]
+    dtheta: Vec<f64>,
+    #[serde(default)]
+    tau: Vec<f64>,
+    #[serde(default)]
+    stiffness: Vec<f64>,
+}
+
+/// An MCAP file read back into per-channel records.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct McapLog {
+    /// Run metadata recovered from the channel metadata (`None` if no channel carries it).
+    pub meta: Option<Meta>,
+    /// Every topic seen, with its schema and per-message times.
+    pub topics: BTreeMap<String, TopicInfo>,
+    /// `/robot`, `/twin` and `/reference` records, in the order of [`Channel::ALL`].
+    pub channels: [ChannelLog; 3],
+    /// `/joint_states` messages.
+    pub joint_states: Vec<JointStatesIn>,
+    /// Set by [`read_mcap_lenient`] when the file ended early or a record could not be read
+    /// (typically a crashed writer): why reading stopped. Everything before it was returned.
+    pub truncated: Option<String>,
+}
+
+impl McapLog {
+    /// The records of one channel.
+    pub fn channel(&self, channel: Channel) -> &ChannelLog {
+        static EMPTY: ChannelLog = ChannelLog::EMPTY;
+        self.channels.get(channel.index()).unwrap_or(&EMPTY)
+    }
+
+    /// Total number of messages read.
+    pub fn message_count(&self) -> usize {
+        self.topics.values().map(TopicInfo::message_count).sum()
+    }
+}
+
+/// Reads a complete MCAP file written by [`McapSink`] (any other JSON topics are listed in
+/// `topics` but not decoded). Chunk and data-section CRCs are checked. A truncated or damaged
+/// file is an error (`Mcap`); use [`read_mcap_lenient`] for the output of a crashed run.
+pub fn read_mcap(path: impl AsRef<Path>) -> Result<McapLog> {
+    read_impl(path.as_ref(), false)
+}
+
+/// Reads a possibly unfinished MCAP file (e.g. of a run killed with SIGKILL): streams it with
+/// the mcap crate's linear reader without requiring the summary, footer or end magic, and
+/// stops at the first record that cannot be read (an open chunk, a cut record), reporting it in
+/// [`McapLog::truncated`]. Chunk CRCs are checked. Malformed JSON is still an error.
+pub fn read_mcap_lenient(path: impl AsRef<Path>) -> Result<McapLog> {
+    read_impl(path.as_ref(), true)
+}
+
+fn read_impl(path: &Path, lenient: bool) -> Result<McapLog> {
+    let file = File::open(path).map_err(|e| io_err(path, &e))?;
+    let options = mcap::sans_io::LinearReaderOptions::default()
+        .with_skip_end_magic(lenient)
+        .with_validate_chunk_crcs(true)
+        .with_validate_data_section_crc(true)
+        .with_record_length_limit(1 << 30);
+    let reader = mcap::io::MessageReader::new_with_options(BufReader::new(file), options);
+    let mut log = McapLog::default();
+    for item in reader {
+        let msg = match item {
+            Ok(m) => m,
+            Err(e) if lenient => {
+                log.truncated = Some(e.to_string());
+                break;
+            }
+            Err(e) => return Err(mcap_err(path, e)),
+        };
+        let ch = &msg.channel;
+        let info = log.topics.entry(ch.topic.clone()).or_insert_with(|| {
+            let (schema_name, schema_encoding, schema) = match &ch.schema {
+                Some(s) => (
+                    s.name.clone(),
+                    s.encoding.clone(),
+                    String::from_utf8_lossy(&s.data).into_owned(),
+                ),
+                None => (String::new(), String::new(), String::new()),
+            };
+            TopicInfo {
+                schema_name,
+                schema_encoding,
+                schema,
+                message_encoding: ch.message_encoding.clone(),
+                metadata: ch.metadata.clone(),
+                ..TopicInfo::default()
+            }
+        });
+        info.log_times.push(msg.log_time);
+        info.publish_times.push(msg.publish_time);
+        info.sequences.push(msg.sequence);
+        if log.meta.is_none() {
+            log.meta = meta_from(&ch.metadata);
+        }
+        if ch.topic == JOINT_STATES_TOPIC {
+            let js: JointStatesIn = serde_json::from_slice(&msg.data).map_err(|e| json_err(&e))?;
+            log.joint_states.push(js);
+        } else if let Some(channel) = Channel::from_topic(&ch.topic) {
+            let s: SampleIn = serde_json::from_slice(&msg.data).map_err(|e| json_err(&e))?;
+            let rec = Record {
+                channel,
+                t: s.t,
+                q: &s.q,
+                dq: &s.dq,
+                theta: &s.theta,
+                dtheta: &s.dtheta,
+                tau: &s.tau,
+                stiffness: &s.stiffness,
+            };
+            if let Some(c) = log.channels.get_mut(channel.index()) {
+                c.push(&rec)?;
+            }
+        }
+    }
+    Ok(log)
+}
+
+fn meta_from(md: &BTreeMap<String, String>) -> Option<Meta> {
+    let scenario = md.get("scenario")?.clone();
+    let joint_names: Vec<String> = md
+        .get("joint_names")
+        .and_then(|s| serde_json::from_str(s).ok())
+        .unwrap_or_default();
+    let extra = md
+        .iter()
+        .filter(|(k, _)| !matches!(k.as_str(), "scenario" | "joint_names" | "library"))
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    Some(Meta {
+        scenario,
+        joint_names,
+        extra,
+    })
+}

@@ -1,0 +1,184 @@
+//! Fixed-step classic Runge–Kutta (RK4) integration of a closed loop, the run drivers and the
+//! gravity-free-twin runner (DESIGN §1 flex-sim, §5).
+//!
+//! * [`Plant`]: ẋ = f(t, x, u) plus how to turn a state into a logged [`Sample`].
+//! * [`Controller`]: u = k(t, x), full-state feedback (the laws of 000_daacad520e10b47d.txt,
+//!   e.g. (13), (19–21), (26), (39), are functions of the whole state).
+//! * [`Rk4`]: the integrator; owns every buffer (allocated in [`Rk4::new`]), so
+//!   [`Rk4::step`] allocates nothing, and never touches files.
+//! * [`Sim`]: one (plant, controller, state) triple with `step` and `run`.
+//! * [`TwinSim`]: two [`Sim`]s advanced in lockstep with the same `dt` and [`ControlMode`],
+//!   logged on [`Channel::Robot`] and [`Channel::Twin`] — the gravity-loaded plant and its
+//!   gravity-free twin with matched initial conditions, for the "q ≡ q₀" checks of DESIGN §5.
+//!
+//! Classic RK4 with step h, from (tₖ, xₖ):
+//! k₁ = f(tₖ, xₖ, u₁), k₂ = f(tₖ + h/2, xₖ + h/2·k₁, u₂), k₃ = f(tₖ + h/2, xₖ + h/2·k₂, u₃),
+//! k₄ = f(tₖ + h, xₖ + h·k₃, u₄), xₖ₊₁ = xₖ + h/6·(k₁ + 2k₂ + 2k₃ + k₄).
+//! In [`ControlMode::Continuous`] uᵢ = k(stage time, stage state): the closed loop
+//! ẋ = f(t, x, k(t, x)) is integrated with 4th-order accuracy, which is what makes the
+//! papers' q ≡ q₀ checkable to 1e-6 rad. In [`ControlMode::Sampled`] u₁ = … = u₄ is the value
+//! held (zero-order hold) since the last control instant.
+
+use crate::error::Result;
+use crate::sink::{SampleDims, SampleMut};
+
+/// The open-loop dynamics ẋ = f(t, x, u) of a simulated system, and its logged outputs.
+pub trait Plant {
+    /// Size of the state x.
+    fn state_dim(&self) -> usize;
+    /// Size of the input u (motor torques, and stiffness inputs where there are).
+    fn input_dim(&self) -> usize;
+    /// Writes ẋ = f(t, x, u) into `dx` (`x` and `dx` of size `state_dim`, `u` of size
+    /// `input_dim`). Must not allocate (it runs four times per step).
+    fn derivative(&mut self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<()>;
+    /// Sizes of the fields [`Plant::observe`] fills.
+    fn sample_dims(&self) -> SampleDims;
+    /// Maps a state and the input applied at that state to the logged fields q, q̇, θ, θ̇, τ, σ
+    /// (DESIGN §6; antagonistic motors listed all first motors, then all second motors).
+    fn observe(&mut self, t: f64, x: &[f64], u: &[f64], out: SampleMut<'_>) -> Result<()>;
+}
+
+/// A feedback law u = k(t, x) reading the full plant state.
+pub trait Controller {
+    /// Size of u; must equal the plant's `input_dim`.
+    fn input_dim(&self) -> usize;
+    /// Writes u = k(t, x) into `u` (zeroed before the call). Must not allocate. A
+    /// [`flex_ctrl::CtrlError`] converts into [`SimError::Ctrl`] with `?`.
+    fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()>;
+}
+
+/// A reference signal logged on [`Channel::Reference`] (e.g. q_d(t) with its derivatives, or
+/// the twin-free targets θ_d, τ_d of a feedforward). Fill only the fields that apply and give
+/// the others size 0 in [`ReferenceSignal::dims`].
+pub trait ReferenceSignal {
+    /// Sizes of the fields [`ReferenceSignal::sample`] fills.
+    fn dims(&self) -> SampleDims;
+    /// Writes the reference at time `t`.
+    fn sample(&mut self, t: f64, out: SampleMut<'_>) -> Result<()>;
+}
+
+/// `Plant`, `Controller` and `ReferenceSignal` for `&mut T` and `Box<T>`: forward every call.
+macro_rules! forward {
+    ($($wrapper:ty),*) => {$(
+        impl<T: Plant + ?Sized> Plant for $wrapper {
+            fn state_dim(&self) -> usize {
+                (**self).state_dim()
+            }
+            fn input_dim(&self) -> usize {
+                (**self).input_dim()
+            }
+            fn derivative(&mut self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<()> {
+                (**self).derivative(t, x, u, dx)
+            }
+            fn sample_dims(&self) -> SampleDims {
+                (**self).sample_dims()
+            }
+            fn observe(&mut self, t: f64, x: &[f64], u: &[f64], out: SampleMut<'_>) -> Result<()> {
+                (**self).observe(t, x, u, out)
+            }
+        }
+
+        impl<T: Controller + ?Sized> Controller for $wrapper {
+            fn input_dim(&self) -> usize {
+                (**self).input_dim()
+            }
+            fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
+                (**self).compute(t, x, u)
+            }
+        }
+
+        impl<T: ReferenceSignal + ?Sized> ReferenceSignal for $wrapper {
+            fn dims(&self) -> SampleDims {
+                (**self).dims()
+            }
+            fn sample(&mut self, t: f64, out: SampleMut<'_>) -> Result<()> {
+                (**self).sample(t, out)
+            }
+        }
+    )*};
+}
+forward!(&mut T, Box<T>);
+
+/// The controller u ≡ 0 (open loop, or a plant without inputs when `n` = 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ZeroController {
+    n: usize,
+}
+
+impl ZeroController {
+    /// u ≡ 0 of size `n`.
+    pub fn new(n: usize) -> Self {
+        ZeroController { n }
+    }
+}
+
+impl Controller for ZeroController {
+    fn input_dim(&self) -> usize {
+        self.n
+    }
+    fn compute(&mut self, _t: f64, _x: &[f64], u: &mut [f64]) -> Result<()> {
+        u.fill(0.0);
+        Ok(())
+    }
+}
+
+/// A controller from a closure `(t, x, u) -> Result<()>` (open-loop inputs such as
+/// τ₀ = sin(0.1πt) of Sect. 2.1 of 000_daacad520e10b47d.txt, test laws, …).
+pub struct FnController<F> {
+    n: usize,
+    f: F,
+}
+
+impl<F> FnController<F>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<()>,
+{
+    /// Wraps `f` as a controller with `n` inputs.
+    pub fn new(n: usize, f: F) -> Self {
+        FnController { n, f }
+    }
+}
+
+impl<F> Controller for FnController<F>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<()>,
+{
+    fn input_dim(&self) -> usize {
+        self.n
+    }
+    fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
+        (self.f)(t, x, u)
+    }
+}
+
+impl<F> std::fmt::Debug for FnController<F> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FnController")
+            .field("n", &self.n)
+            .finish_non_exhaustive()
+    }
+}
+
+/// When the controller is evaluated (DESIGN §5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ControlMode {
+    /// At every RK4 stage, at the stage's (t, x): the closed loop is integrated as one smooth
+    /// ODE (4th order). Used for the papers' exact-cancellation checks.
+    Continuous,
+    /// Zero-order hold: the controller is evaluated at t₀ + j·`period` and its output held
+    /// while the plant is sub-stepped with dt. `period` must be a positive integer multiple of
+    /// dt within 1e-9 s. Used by `panda-elastic-fl` (1 kHz).
+    Sampled {
+        /// Control period \[s\].
+        period: f64,
+    },
+}
+
+/// Tolerance \[s\] for "the control period is an integer multiple of dt".
+pub const PERIOD_TOLERANCE: f64 = 1e-9;
+
+mod integrator;
+mod run;
+
+pub use integrator::Rk4;
+pub use run::{RunStats, Sim, TwinSim, steps_for};
