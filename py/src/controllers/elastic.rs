@@ -1,0 +1,241 @@
+//! The elastic-joint laws: gravity cancellation (13), the PD with cancellation (19-21), the
+//! motor-PD baselines and the tracking laws (feedback linearization, feedforward, linear
+//! tracking).
+
+use flex_ctrl::{
+    CancellingPd, FeedbackLinearization, Feedforward, FlGains, GravityCancellation, LinearTracking,
+    MotorPd, PdConstantGravity, PdOnlineGravity, PdQuasiStatic, QuasiStaticOptions,
+};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+
+use crate::convert::{Array, Triple, array1, scalar_or_vector, vector};
+use crate::dynamics::PyModel;
+use crate::errors::OrRaise;
+use crate::wrapped::{LawCalls, copy, law_class};
+
+use super::*;
+
+// ----- elastic joints ---------------------------------------------------------------------
+
+controller_class! {
+    /// Dynamic gravity cancellation tau = tau_g + tau0, tau_g of eq. (13).
+    PyGravityCancellation("GravityCancellation", GravityCancellation);
+    new(model, drives) = GravityCancellation::new;
+    laws {
+        /// tau = tau_g + tau0 (12) at the measured state.
+        fn compute(&self, py, q, theta, dq, dtheta, tau0) -> Array {
+            let s = self.state([q, theta, dq, dtheta])?;
+            let tau0 = self.motor_vector(tau0, "tau0")?;
+            self.step_array(py, |c| c.compute(&s.elastic(), &tau0))
+        }
+
+        /// The gravity-cancelling torque tau_g of (13) at the measured state.
+        fn gravity_torque(&self, py, q, theta, dq, dtheta) -> Array {
+            let s = self.state([q, theta, dq, dtheta])?;
+            self.step_array(py, |c| c.gravity_torque(&s.elastic()))
+        }
+    }
+}
+
+controller_class! {
+    /// PD regulator with dynamic gravity cancellation (19-21) (Theorem 1).
+    PyCancellingPd("CancellingPd", CancellingPd);
+    new(model, drives, kp, kd, q_d) = CancellingPd::new;
+    laws {
+        /// Motor torque (19) at the measured state.
+        fn compute(&self, py, q, theta, dq, dtheta) -> Array {
+            let s = self.state([q, theta, dq, dtheta])?;
+            self.step_array(py, |c| c.compute(&s.elastic()))
+        }
+
+        /// The motor position at the closed-loop equilibrium (q = q_d).
+        fn motor_equilibrium(&self, py) -> Array {
+            let theta = self.call(py, 0, |c| c.motor_equilibrium().map(|v| copy(&v)))?;
+            Ok(array1(py, &theta))
+        }
+    }
+    methods {
+        /// Change the set-point q_d.
+        fn set_target(&self, py: Python<'_>, q_d: &Bound<'_, PyAny>) -> PyResult<()> {
+            let q_d = self.joint_vector(q_d, "q_d")?;
+            self.call(py, 0, |c| c.set_target(&q_d))
+        }
+    }
+    vectors {
+        /// The PD part tau0 of the last call.
+        pd_torque,
+        /// The gravity-cancelling part tau_g of the last call.
+        gravity_torque,
+    }
+}
+
+/// The motor-PD regulation baselines: `controller_class!` (the caller gives the PD
+/// constructor after the header) with their common methods `compute`, `set_target` and
+/// `motor_reference`.
+macro_rules! motor_pd_class {
+    ($(#$doc:tt)* $py_ty:ident($name:literal, $law:ty); $($rest:tt)*) => {
+        controller_class! {
+            $(#$doc)* $py_ty($name, $law);
+            $($rest)*
+            laws {
+                /// Motor torque at the measured state.
+                fn compute(&self, py, q, theta, dq, dtheta) -> Array {
+                    let s = self.state([q, theta, dq, dtheta])?;
+                    self.step_array(py, |c| c.compute(&s.elastic()))
+                }
+            }
+            methods {
+                /// Change the set-point q_d (recomputes theta_d and g(q_d)).
+                fn set_target(&self, py: Python<'_>, q_d: &Bound<'_, PyAny>) -> PyResult<()> {
+                    let q_d = self.joint_vector(q_d, "q_d")?;
+                    self.step(py, |c| c.set_target(&q_d))
+                }
+            }
+            vectors {
+                /// The motor reference theta_d = q_d + K^-1 g(q_d).
+                motor_reference,
+            }
+        }
+    };
+}
+
+motor_pd_class! {
+    /// Motor PD without gravity compensation: tau = KP (q_d - theta) - KD dtheta.
+    PyMotorPd("MotorPd", MotorPd);
+    new(model, drives, kp, kd, q_d) = MotorPd::new;
+}
+
+motor_pd_class! {
+    /// PD with constant gravity compensation: tau = KP (theta_d - theta) - KD dtheta + g(q_d).
+    PyPdConstantGravity("PdConstantGravity", PdConstantGravity);
+    new(model, drives, kp, kd, q_d) = PdConstantGravity::new;
+}
+
+motor_pd_class! {
+    /// PD with on-line gravity compensation: tau = KP (theta_d - theta) - KD dtheta + g(theta - K^-1 g(q_d)).
+    PyPdOnlineGravity("PdOnlineGravity", PdOnlineGravity);
+    new(model, drives, kp, kd, q_d) = PdOnlineGravity::new;
+}
+
+motor_pd_class! {
+    /// PD with quasi-static gravity compensation: tau = KP (theta_d - theta) - KD dtheta + g(qbar(theta)), qbar by Newton with warm start.
+    PyPdQuasiStatic("PdQuasiStatic", PdQuasiStatic);
+    new(model, drives, kp, kd, q_d, max_iterations: usize = 50, tolerance: f64 = 1e-12) =
+        |m, drives, gains, q_d| {
+            let options = QuasiStaticOptions {
+                max_iterations,
+                tolerance,
+            };
+            PdQuasiStatic::with_options(m, drives, gains, q_d, options)
+        };
+    values {
+        /// Newton iterations of the last call.
+        iterations: usize,
+        /// Final residual |g(qbar) + K (qbar - theta)|_inf of the last call.
+        residual: f64,
+    }
+    vectors {
+        /// qbar(theta) of the last call.
+        quasi_static_position,
+    }
+    actions {
+        /// Forget the warm start (the next call starts from theta).
+        reset,
+    }
+}
+
+// ----- tracking ---------------------------------------------------------------------------
+
+fn fl_gains(
+    py: Python<'_>,
+    n: usize,
+    lam: Option<f64>,
+    gains: Option<&Bound<'_, PyAny>>,
+) -> PyResult<FlGains> {
+    match (lam, gains) {
+        (Some(lam), None) => FlGains::from_pole(n, lam).or_raise(py),
+        (None, Some(gains)) => {
+            let items: Vec<Bound<'_, PyAny>> = gains
+                .try_iter()
+                .map_err(|_| PyTypeError::new_err("gains: expected a sequence (k0, k1, k2, k3)"))?
+                .collect::<PyResult<_>>()?;
+            let [k0, k1, k2, k3]: [Bound<'_, PyAny>; 4] =
+                items.try_into().map_err(|v: Vec<_>| {
+                    PyValueError::new_err(format!(
+                        "gains: expected 4 entries (k0, k1, k2, k3), got {}",
+                        v.len()
+                    ))
+                })?;
+            let k0 = scalar_or_vector(&k0, "k0", n)?;
+            let k1 = scalar_or_vector(&k1, "k1", n)?;
+            let k2 = scalar_or_vector(&k2, "k2", n)?;
+            let k3 = scalar_or_vector(&k3, "k3", n)?;
+            FlGains::new(&k0, &k1, &k2, &k3).or_raise(py)
+        }
+        (None, None) => Err(PyValueError::new_err(
+            "give either lam (all poles at -lam) or gains=(k0, k1, k2, k3)",
+        )),
+        (Some(_), Some(_)) => Err(PyValueError::new_err("give either lam or gains, not both")),
+    }
+}
+
+controller_class! {
+    /// Feedback linearization of the elastic-joint robot (relative degree 4).
+    PyFeedbackLinearization("FeedbackLinearization", FeedbackLinearization);
+    new(model, drives, lam = None, gains = None) = FeedbackLinearization::new;
+    laws {
+        /// The tracking torque for the reference sample (q_d ... d4q_d).
+        fn compute(&self, py, q, theta, dq, dtheta, q_d, dq_d, ddq_d, d3q_d, d4q_d) -> Array {
+            let s = self.state([q, theta, dq, dtheta])?;
+            let r = self.reference([q_d, dq_d, ddq_d, d3q_d, d4q_d])?;
+            self.step_array(py, |c| c.compute(&s.elastic(), &r.view()))
+        }
+
+        /// The inner linearizing torque making q'''' = v (no outer loop).
+        fn compute_with_input(&self, py, q, theta, dq, dtheta, v) -> Array {
+            let s = self.state([q, theta, dq, dtheta])?;
+            let v = self.joint_vector(v, "v")?;
+            self.step_array(py, |c| c.compute_with_input(&s.elastic(), &v))
+        }
+    }
+    vectors {
+        /// q'' computed from the state by the last call.
+        link_acceleration,
+        /// q''' computed from the state by the last call.
+        link_jerk,
+        /// The new input v of the last call.
+        new_input,
+    }
+}
+
+controller_class! {
+    /// Nominal motor trajectory (tau_d, theta_d, dtheta_d) along q_d(t).
+    PyFeedforward("Feedforward", Feedforward);
+    new(model, drives) = Feedforward::new;
+    laws {
+        /// (tau_d, theta_d, dtheta_d) at one reference sample.
+        fn compute(&self, py, q_d, dq_d, ddq_d, d3q_d, d4q_d) -> Triple {
+            let r = self.reference([q_d, dq_d, ddq_d, d3q_d, d4q_d])?;
+            let (tau, theta, dtheta) = self.step(py, |c| {
+                let o = c.compute(&r.view())?;
+                Ok((copy(o.tau), copy(o.theta), copy(o.dtheta)))
+            })?;
+            Ok((array1(py, &tau), array1(py, &theta), array1(py, &dtheta)))
+        }
+    }
+}
+
+controller_class! {
+    /// Feedforward plus motor PD on the trajectory errors.
+    PyLinearTracking("LinearTracking", LinearTracking);
+    new(model, drives, kp, kd) = LinearTracking::new;
+    laws {
+        /// tau = tau_d + KP (theta_d - theta) + KD (dtheta_d - dtheta).
+        fn compute(&self, py, q, theta, dq, dtheta, q_d, dq_d, ddq_d, d3q_d, d4q_d) -> Array {
+            let s = self.state([q, theta, dq, dtheta])?;
+            let r = self.reference([q_d, dq_d, ddq_d, d3q_d, d4q_d])?;
+            self.step_array(py, |c| c.compute(&s.elastic(), &r.view()))
+        }
+    }
+}
