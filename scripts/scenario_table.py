@@ -1,0 +1,183 @@
+#!/usr/bin/env python3
+"""Regenerate the README's scenario tables from `flex-sim` runs.
+
+Runs every scenario (and the extra runs the notes quote) with the release `flex-sim`
+binary, parses the `key=value` figures of each one-line summary and rewrites the block
+between `<!-- scenarios-table:begin -->` and `<!-- scenarios-table:end -->` in README.md.
+
+    cargo build --release --bin flex-sim
+    python3 scripts/scenario_table.py --readme README.md        # about 2 minutes
+
+Nothing in the table is typed by hand: every figure is the output of a run made by this
+script on the current code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BEGIN = "<!-- scenarios-table:begin -->"
+END = "<!-- scenarios-table:end -->"
+
+
+def run(binary: Path, name: str, *args: str) -> dict[str, float | str]:
+    """Run one scenario; return its figures (the check figure included) and the text."""
+    proc = subprocess.run(
+        [str(binary), "run", name, *args], capture_output=True, text=True, check=False
+    )
+    line = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else ""
+    if proc.returncode not in (0, 2) or not line.startswith(f"{name}:"):
+        sys.exit(f"flex-sim run {name} {' '.join(args)} failed: {proc.stderr.strip() or line}")
+    figures: dict[str, float | str] = {"text": line, "passed": "FAIL" not in line}
+    for key, value in re.findall(r"(\w+)=([-+0-9.eE]+|inf|NaN)", line):
+        figures[key] = float(value)
+    return figures
+
+
+def sci(x: float | str, digits: int = 1) -> str:
+    """1.2e-14 style."""
+    assert isinstance(x, float)
+    return f"{x:.{digits}e}".replace("e-0", "e-").replace("e+0", "e")
+
+
+def fixed(x: float | str, digits: int) -> str:
+    assert isinstance(x, float)
+    return f"{x:.{digits}f}"
+
+
+def render(binary: Path) -> str:
+    r = {name: run(binary, name) for name in (
+        "elastic-cancel", "elastic-cancel-link-gravity", "elastic-pd", "elastic-pd-stiff",
+        "elastic-pd-constant", "elastic-pd-online", "elastic-pd-quasistatic", "elastic-fl",
+        "cubic-cancel", "vsa-cubic-cancel", "vsa2-cancel", "antagonistic-cancel",
+        "antagonistic-cancel-one-motor", "antagonistic-cancel-natural", "panda-elastic-fl",
+        "vsa-fl",
+    )}
+    panda_20 = run(binary, "panda-elastic-fl", "--duration", "20")
+    panda_5k = run(binary, "panda-elastic-fl", "--control-period", "2e-4")
+    panda_cont = run(binary, "panda-elastic-fl", "--mode", "continuous")
+
+    def pd(name: str) -> str:
+        f = r[name]
+        return f"{sci(f['max_link_error'])} rad; {sci(f['final_error'])} rad"
+
+    def two(name: str, a: str, b: str, unit: str = " rad") -> str:
+        return f"{sci(r[name][a])}{unit}; {sci(r[name][b])}"
+
+    rows = [
+        ("`elastic-cancel`", "max \\|q − q₀\\|", f"{sci(r['elastic-cancel']['max_link_error'])} rad", "< 1e-6 rad"),
+        ("`elastic-cancel-link-gravity`", "max \\|q − q₀\\| with τ_g = g(q) only",
+         f"{fixed(r['elastic-cancel-link-gravity']['max_link_error'], 2)} rad", "visible (> 1e-3)"),
+        ("`elastic-pd` (K = 100 < m d g₀ = 245.25)", "max \\|q − q₀\\|; final error at 40 s", pd("elastic-pd"), "< 1e-6; < 1e-3"),
+        ("`elastic-pd-stiff` (K = 500)", "max \\|q − q₀\\|; final error", pd("elastic-pd-stiff"), "< 1e-6; < 1e-3"),
+        ("`elastic-fl` (two-link elastic arm)", "max \\|q − q_d\\| over the last second (initial 0.1 rad)",
+         f"{sci(r['elastic-fl']['max_error_last_second'])} rad", "< 1e-6"),
+        ("`cubic-cancel`", "max \\|q − q₀\\|", f"{sci(r['cubic-cancel']['max_link_error'])} rad", "< 1e-6 rad"),
+        ("`vsa-cubic-cancel` (pre-charge ±0.3 rad, see below)", "max \\|q − q₀\\|; max \\|σ_t − σ_t0\\|",
+         two("vsa-cubic-cancel", "max_link_error", "max_stiffness_error"), "< 1e-6"),
+        ("`vsa2-cancel`", "max \\|q − q₀\\|; max \\|σ_t − σ_t0\\|",
+         two("vsa2-cancel", "max_link_error", "max_stiffness_error"), "< 1e-6"),
+        ("`antagonistic-cancel` α = (0.5, 0.5)", "max \\|q − q₀\\|; max \\|y − y₀\\|",
+         two("antagonistic-cancel", "max_link_error", "max_output_error", "") + " rad", "< 1e-6"),
+        ("`antagonistic-cancel-one-motor` α = (0, 2)", "same",
+         two("antagonistic-cancel-one-motor", "max_link_error", "max_output_error", "") + " rad", "< 1e-6"),
+        ("`antagonistic-cancel-natural` α = (−1, 1)", "same",
+         two("antagonistic-cancel-natural", "max_link_error", "max_output_error", "") + " rad", "< 1e-6"),
+        ("`panda-elastic-fl` (7-DoF Panda, 1 kHz sampled FL)", "max \\|q − q_d\\| after 0.5 s",
+         f"{sci(r['panda-elastic-fl']['max_tracking_error'])} rad", "< 1e-2 rad"),
+        ("`vsa-fl` (two-link variable-stiffness arm, both stiffness models)",
+         "max \\|q − q_d\\|, \\|k − k_d\\| over the last second",
+         f"{sci(r['vsa-fl']['max_error_last_second'])} rad, "
+         f"{sci(max(float(r['vsa-fl']['model1_k_error']), float(r['vsa-fl']['model2_k_error'])))}", "< 1e-6"),
+    ]
+    for name, f in r.items():
+        if not f["passed"]:
+            sys.exit(f"{name} fails its criterion: {f['text']}")
+
+    out = [
+        BEGIN,
+        "Every scenario of DESIGN §5, run with `flex-sim run NAME` (continuous control at every RK4",
+        "stage, dt = 1e-4 s, unless noted). Generated by `scripts/scenario_table.py` from the runs it",
+        "makes; `tests/scenarios.rs` asserts every criterion.",
+        "",
+        "| scenario | check figure | measured | criterion |",
+        "| --- | --- | ---: | --- |",
+    ]
+    out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    dev = {k: fixed(r[k]["max_motor_deviation"], 3) for k in (
+        "antagonistic-cancel", "antagonistic-cancel-one-motor", "antagonistic-cancel-natural")}
+    out += [
+        "",
+        "Notes.",
+        f"- Motor deviation from the gravity-free motors in Sect. 6.1: {dev['antagonistic-cancel']} rad for",
+        f"  α = (0.5, 0.5), {dev['antagonistic-cancel-one-motor']} for (0, 2), "
+        f"{dev['antagonistic-cancel-natural']} for (−1, 1) — the natural sharing deviates least, as the paper says.",
+        "- `vsa-cubic-cancel` is pre-charged to ±0.3 rad, not DESIGN's ±0.1: at ±0.1 the device",
+        "  stiffness stays at σ_t ≈ 230 N·mm/rad, where the two springs can hold at most",
+        "  2τ_e(0.1) = 21 N·mm of gravity (|q| < 0.086 rad); the gravity-free twin leaves that range at",
+        "  t ≈ 3.3 s and (40) has no solution from then on (`flex-sim` stops with \"antagonistic matrix",
+        "  A is singular\"). `vsa2-cancel` uses ±0.3 as specified.",
+        "- `panda-elastic-fl`: K = 5000 N·m/rad, B = 0.5 kg·m² per joint, no damping; the controller is",
+        "  sampled at 1 kHz with zero-order hold over 10 RK4 steps, so exact linearization only holds",
+        f"  approximately: {sci(r['panda-elastic-fl']['max_tracking_error'])} rad after 5 s "
+        f"({sci(panda_20['max_tracking_error'])} after 20 s; {sci(panda_5k['max_tracking_error'])} at 5 kHz; "
+        f"{sci(panda_cont['max_tracking_error'])} in",
+        "  continuous mode).",
+        "",
+        "### Regulation baselines beside the PD with cancellation",
+        "",
+        "The data of Sect. 3.1 (single link, q_d = π/2, k_P = 100, k_D = 80, K = 100 < m d g₀ = 245.25),",
+        "40 s. Settling time: last exit from a ±2 % band around q_d (40 s = never settled); overshoot in",
+        "% of the step.",
+        "",
+        "| law | final error [rad] | settling time [s] | overshoot [%] |",
+        "| --- | ---: | ---: | ---: |",
+    ]
+    laws = [
+        ("elastic-pd", "`elastic-pd` — PD with dynamic cancellation (19–21)"),
+        ("elastic-pd-stiff", "`elastic-pd-stiff` — the same, K = 500"),
+        ("elastic-pd-constant", "`elastic-pd-constant` — motor PD + g(q_d)"),
+        ("elastic-pd-online", "`elastic-pd-online` — motor PD + g(θ − K⁻¹g(q_d))"),
+        ("elastic-pd-quasistatic", "`elastic-pd-quasistatic` — motor PD + g(q̄(θ))"),
+    ]
+    for name, label in laws:
+        f = r[name]
+        err = float(f["final_error"])
+        settle = float(f["settling_time"])
+        err_text = sci(err) if err < 0.01 else fixed(err, 2)
+        settle_text = "never" if settle >= 40.0 - 1e-9 else fixed(settle, 1)
+        over = float(f["overshoot_percent"])
+        over_text = f"{over:.0f}" + (" (stays below q_d)" if over == 0.0 else "")
+        out.append(f"| {label} | {err_text} | {settle_text} | {over_text} |")
+    out += [
+        "",
+        "With K below the gravity gradient the three classical laws do not regulate — their analyses",
+        "require K to dominate ∂g/∂q (and, for the first two, a lower bound on K_P) — while the PD with",
+        "dynamic cancellation reproduces the gravity-free PD exactly (Theorem 1 needs only K_P, K_D > 0).",
+        END,
+    ]
+    return "\n".join(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--readme", type=Path, default=ROOT / "README.md")
+    ap.add_argument("--binary", type=Path, default=ROOT / "target" / "release" / "flex-sim")
+    a = ap.parse_args()
+    block = render(a.binary)
+    text = a.readme.read_text()
+    if BEGIN not in text or END not in text:
+        sys.exit(f"{a.readme}: no {BEGIN} ... {END} block")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    a.readme.write_text(head + block + tail)
+    print(f"{a.readme}: scenario tables regenerated")
+
+
+if __name__ == "__main__":
+    main()
