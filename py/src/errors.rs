@@ -221,6 +221,7 @@ impl Classify for SimError {
         match self {
             SimError::DimensionMismatch { .. }
             | SimError::InvalidOption { .. }
+            | SimError::InvalidSetup { .. }
             | SimError::UnknownScenario { .. } => Class::Value,
             // A simulation that diverges (non-finite state) is a numerical failure, not bad input.
             SimError::NonFinite { .. } | SimError::Mcap { .. } | SimError::Interrupted { .. } => {

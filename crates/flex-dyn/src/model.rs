@@ -234,6 +234,60 @@ impl Model {
         self.frames.iter().position(|f| f.name == name)
     }
 
+    /// The same model with a payload rigidly attached to the link frame `frame`: a body of
+    /// `mass` \[kg\] with centre of mass `com` \[m\] and rotational inertia `inertia_com`
+    /// about it \[kg·m²\], both in the axes of `frame`; combined with the inertia of the
+    /// frame's body by the parallel-axis theorem. The kinematics (and their cache identity)
+    /// are unchanged.
+    ///
+    /// # Errors
+    /// [`DynError::InvalidModel`] for an unknown frame, a negative or non-finite mass, or a
+    /// non-finite centre of mass or inertia.
+    pub fn with_payload(
+        mut self,
+        frame: &str,
+        mass: f64,
+        com: [f64; 3],
+        inertia_com: [[f64; 3]; 3],
+    ) -> Result<Model> {
+        let invalid = |reason: String| DynError::InvalidModel {
+            what: "payload".into(),
+            reason,
+        };
+        let f = self
+            .frames
+            .iter()
+            .find(|f| f.name == frame)
+            .ok_or_else(|| invalid(format!("no frame named `{frame}`")))?;
+        let finite = com
+            .iter()
+            .chain(inertia_com.iter().flatten())
+            .all(|v| v.is_finite());
+        if !(mass.is_finite() && mass >= 0.0 && finite) {
+            return Err(invalid(format!(
+                "at `{frame}`: the mass must be finite and >= 0 and the centre of mass and \
+                 inertia finite (mass {mass})"
+            )));
+        }
+        let r = f.placement.rotation;
+        let com_joint = r * Vec3::from(com) + f.placement.translation;
+        let i_frame = Mat3::from_fn(|i, j| {
+            inertia_com
+                .get(i)
+                .and_then(|row| row.get(j))
+                .copied()
+                .unwrap_or(f64::NAN)
+        });
+        let body = Inertia::new(mass, com_joint, r * i_frame * r.transpose());
+        let joint = f.parent_joint;
+        let slot = self
+            .inertias
+            .get_mut(joint)
+            .ok_or_else(|| invalid(format!("frame `{frame}` has no body")))?;
+        *slot = slot.add(&body);
+        Ok(self)
+    }
+
     /// The model's total mass (all bodies, the fixed base excluded) \[kg\].
     pub fn total_mass(&self) -> f64 {
         self.inertias.iter().skip(1).map(|i| i.mass).sum()

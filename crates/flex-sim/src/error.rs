@@ -63,6 +63,16 @@ pub enum SimError {
         /// What went wrong.
         source: Box<SimError>,
     },
+    /// A setup (file, dict or struct) is wrong: the dotted key and, for files, the line.
+    #[error("setup{}: {key}: {reason}", .line.map(|l| format!(" line {l}")).unwrap_or_default())]
+    InvalidSetup {
+        /// The dotted key (`drives.k`, `controller.kind`, …), or `setup` for the whole.
+        key: String,
+        /// What is wrong with it.
+        reason: String,
+        /// The line in the setup file, where known.
+        line: Option<usize>,
+    },
     /// The run was stopped from outside (Ctrl-C) at simulated time `t`.
     #[error("interrupted at t = {t} s")]
     Interrupted {
@@ -88,11 +98,21 @@ impl SimError {
             SimError::ControllerFailed { .. }
             | SimError::Interrupted { .. }
             | SimError::DimensionMismatch { .. }
-            | SimError::InvalidOption { .. } => e,
+            | SimError::InvalidOption { .. }
+            | SimError::InvalidSetup { .. } => e,
             other => SimError::ControllerFailed {
                 t,
                 source: Box::new(other),
             },
+        }
+    }
+
+    /// Shorthand for [`SimError::InvalidSetup`] without a line.
+    pub fn setup(key: impl Into<String>, reason: impl Into<String>) -> Self {
+        SimError::InvalidSetup {
+            key: key.into(),
+            reason: reason.into(),
+            line: None,
         }
     }
 

@@ -22,6 +22,7 @@ pub mod mcap_sink;
 pub mod plants;
 pub mod rk4;
 pub mod scenarios;
+pub mod setup;
 pub mod sink;
 
 pub use error::{Result, SimError};
@@ -42,6 +43,7 @@ pub use rk4::{
     ZeroController,
 };
 pub use scenarios::{ElasticFeedback, RunOptions, SCENARIOS, ScenarioInfo, Summary};
+pub use setup::{Experiment, Setup};
 pub use sink::{
     Channel, ChannelLog, Field, MemorySink, Meta, NullSink, Record, Sample, SampleDims, SampleMut,
     Series, Sink, TeeSink,

@@ -9,9 +9,8 @@
 use std::f64::consts::PI;
 
 use flex_ctrl::{
-    CancellingPd, Command, Constant, ElasticDrives, ElasticLaw, ElasticState,
-    FeedbackLinearization, Feedforward, FlGains, GravityCancellation, MotorPd, PdConstantGravity,
-    PdGains, PdOnlineGravity, PdQuasiStatic, Sines, Trajectory,
+    CancellingPd, Command, Constant, ElasticDrives, ElasticLaw, ElasticState, GravityCancellation,
+    MotorPd, PdConstantGravity, PdGains, PdOnlineGravity, PdQuasiStatic, Sines,
 };
 use flex_dyn::{Data, Model, gravity, samples};
 
@@ -618,62 +617,6 @@ fn elastic_pd(
     })
 }
 
-/// Drive a tracking run: robot under `fl` along `reference`; returns the figures.
-#[allow(clippy::too_many_arguments)] // a private helper of two scenarios
-fn tracking_run(
-    cfg: &Config,
-    model: &Model,
-    drives: &ElasticDrives,
-    lambda: f64,
-    reference: &Sines,
-    x0: Vec<f64>,
-    transient: f64,
-    sink: &mut dyn Sink,
-    progress: Progress<'_>,
-) -> Result<(f64, f64, f64, u64, f64)> {
-    let n = model.nv();
-    let fl = FeedbackLinearization::new(model, drives, &FlGains::from_pole(n, lambda)?)?;
-    let robot_ctrl = LawController::new(fl).with_reference(reference.clone())?;
-    let mut sim = Sim::new(
-        ElasticPlant::new(model, drives)?,
-        robot_ctrl,
-        &x0,
-        cfg.dt,
-        cfg.mode,
-    )?
-    .with_reference(Box::new(TrajectoryLog::new(reference.clone())));
-    sink.begin(&meta(cfg, model))?;
-    let mut r_err = flex_ctrl::ReferenceSample::new(n);
-    let (mut initial, mut after, mut last_second) = (0.0f64, 0.0f64, 0.0f64);
-    let mut k = 0u64;
-    let t_end = cfg.duration;
-    let stats = sim.run_with_hook(cfg.duration, cfg.log_every, sink, |s| {
-        let t = s.t();
-        reference.sample_into(t, &mut r_err)?;
-        let e = s
-            .state()
-            .iter()
-            .zip(r_err.derivative(0))
-            .fold(0.0f64, |m, (q, qd)| m.max((q - qd).abs()));
-        if k == 0 {
-            initial = e;
-        }
-        if t >= transient {
-            after = after.max(e);
-        }
-        if t >= t_end - 1.0 {
-            last_second = last_second.max(e);
-        }
-        k += 1;
-        if k.is_multiple_of(500) {
-            progress(t, t_end)?;
-        }
-        Ok(())
-    })?;
-    progress(stats.t_end, t_end)?;
-    Ok((initial, after, last_second, stats.steps, stats.t_end))
-}
-
 /// `q + dq` element by element.
 pub(crate) fn offset(q: &[f64], dq: &[f64]) -> Vec<f64> {
     q.iter().zip(dq).map(|(q, e)| q + e).collect()
@@ -703,19 +646,40 @@ pub(crate) fn two_link_reference() -> Result<Sines> {
     )?)
 }
 
+/// Runs a scenario that is just a setup (data, not code: `crates/flex-sim/setups/NAME.toml`),
+/// with the scenario's run options; returns the setup's summary.
+fn setup_scenario(
+    cfg: &Config,
+    text: &str,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<Summary> {
+    let mut setup = crate::setup::Setup::from_toml_str(text)?;
+    setup.run.duration = Some(cfg.duration);
+    setup.run.dt = Some(cfg.dt);
+    setup.run.log_period = Some(cfg.log_every as f64 * cfg.dt);
+    match cfg.mode {
+        ControlMode::Continuous => {
+            setup.run.mode = Some("continuous".into());
+            setup.run.control_period = None;
+        }
+        ControlMode::Sampled { period } => {
+            setup.run.mode = Some("sampled".into());
+            setup.run.control_period = Some(period);
+        }
+    }
+    setup.build()?.run(sink, progress)
+}
+
+/// The setup of `elastic-fl`.
+pub const ELASTIC_FL_SETUP: &str = include_str!("../setups/elastic-fl.toml");
+/// The setup of `panda-elastic-fl`.
+pub const PANDA_ELASTIC_FL_SETUP: &str = include_str!("../setups/panda-elastic-fl.toml");
+
 fn elastic_fl(cfg: &Config, sink: &mut dyn Sink, progress: Progress<'_>) -> Result<Summary> {
-    // The planar two-link elastic arm: samples::planar_two_link() (0.5 m, 1 kg links in a
-    // vertical plane) with B = 0.05 kg·m², K = 200 N·m/rad per joint, no damping.
-    let model = samples::planar_two_link();
-    let drives = ElasticDrives::uniform(2, 0.05, 200.0, 0.0, 0.0)?;
-    let reference = two_link_reference()?;
-    // Start at rest, 0.1 rad away from q_d(0), with the springs statically loaded.
-    let q0 = offset(reference.sample(0.0)?.derivative(0), &[0.1, -0.1]);
-    let th0 = loaded_motors(&model, &q0, &[200.0; 2])?;
-    let x0 = [q0, th0, vec![0.0; 2], vec![0.0; 2]].concat();
-    let (initial, _after, last, steps, t_end) = tracking_run(
-        cfg, &model, &drives, 10.0, &reference, x0, 0.0, sink, progress,
-    )?;
+    let s = setup_scenario(cfg, ELASTIC_FL_SETUP, sink, progress)?;
+    let last = s.figure("max_error_last_second").unwrap_or(f64::NAN);
+    let initial = s.figure("initial_error").unwrap_or(f64::NAN);
     Ok(Summary {
         scenario: cfg.name.to_string(),
         check: "max_error_last_second",
@@ -725,43 +689,26 @@ fn elastic_fl(cfg: &Config, sink: &mut dyn Sink, progress: Progress<'_>) -> Resu
             last < 1e-6 && last < 1e-4 * initial,
         )),
         figures: vec![("initial_error", initial)],
-        steps,
-        t_end,
+        steps: s.steps,
+        t_end: s.t_end,
     })
 }
 
 fn panda_elastic_fl(cfg: &Config, sink: &mut dyn Sink, progress: Progress<'_>) -> Result<Summary> {
-    // Panda arm (fingers locked), K = 5000 N·m/rad and B = 0.5 kg·m² per joint, no damping;
-    // q_d(t) = q_home + 0.3 sin(2π·0.25 t + i) per joint; start on the nominal trajectory
-    // (θ_d(0), θ̇_d(0) from the feedforward), so the error comes only from the 1 kHz sampling.
-    let model = samples::panda_arm()?;
-    let n = model.nv();
-    let drives = ElasticDrives::uniform(n, 0.5, 5000.0, 0.0, 0.0)?;
-    let home = [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8];
-    let phase: Vec<f64> = (0..n).map(|i| i as f64).collect();
-    let reference = Sines::single(&home, &vec![0.3; n], &vec![2.0 * PI * 0.25; n], &phase)?;
-    let r0 = reference.sample(0.0)?;
-    let mut ff = Feedforward::new(&model, &drives)?;
-    let nominal = ff.compute(&r0.view())?;
-    let x0 = [
-        r0.derivative(0),
-        nominal.theta.as_slice(),
-        r0.derivative(1),
-        nominal.dtheta.as_slice(),
-    ]
-    .concat();
-    let (initial, after, _last, steps, t_end) = tracking_run(
-        cfg, &model, &drives, 20.0, &reference, x0, 0.5, sink, progress,
-    )?;
+    let s = setup_scenario(cfg, PANDA_ELASTIC_FL_SETUP, sink, progress)?;
+    let after = s.value;
     Ok(Summary {
         scenario: cfg.name.to_string(),
         check: "max_tracking_error",
         value: after,
-        // Sampled at 1 kHz with zero-order hold the exact linearization is only approximate:
-        // the measured error is about 4.5e-3 rad (1e-11 in continuous mode, 6e-4 at 5 kHz).
+        // Sampled at 1 kHz with zero-order hold the exact linearization is only approximate
+        // (README: the sampled-data figures).
         criterion: Some(("max_tracking_error after 0.5 s < 1e-2 rad", after < 1e-2)),
-        figures: vec![("initial_error", initial)],
-        steps,
-        t_end,
+        figures: vec![(
+            "initial_error",
+            s.figure("initial_error").unwrap_or(f64::NAN),
+        )],
+        steps: s.steps,
+        t_end: s.t_end,
     })
 }

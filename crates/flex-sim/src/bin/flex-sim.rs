@@ -4,6 +4,7 @@
 //! flex-sim list
 //! flex-sim run NAME [--out FILE.mcap] [--duration S] [--dt S] [--mode continuous|sampled]
 //!                   [--control-period S]
+//! flex-sim run --setup FILE.toml [--out FILE.mcap] [--duration S] [--dt S] [--mode …] …
 //! ```
 //!
 //! Prints a one-line summary with the scenario's check figure. Exit status: 0 on success,
@@ -20,7 +21,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand, ValueEnum};
 use flex_sim::rk4::ControlMode;
 use flex_sim::scenarios::{self, RunOptions, SCENARIOS};
-use flex_sim::{McapOptions, McapSink, NullSink, Result, SimError, Sink};
+use flex_sim::{Experiment, McapOptions, McapSink, NullSink, Result, SimError, Sink};
 
 #[derive(Parser)]
 #[command(
@@ -37,10 +38,15 @@ struct Cli {
 enum Command {
     /// List the scenarios with one-line descriptions.
     List,
-    /// Run one scenario and print its summary.
+    /// Run one scenario (or a setup file) and print its summary.
     Run {
-        /// Scenario name (see `flex-sim list`).
-        name: String,
+        /// Scenario name (see `flex-sim list`); or give --setup.
+        #[arg(required_unless_present = "setup", conflicts_with = "setup")]
+        name: Option<String>,
+        /// Run this setup file (TOML, schema in examples/setups/README.md) instead of a
+        /// scenario.
+        #[arg(long, value_name = "FILE.toml")]
+        setup: Option<std::path::PathBuf>,
         /// Write the run to this MCAP file (open it in Foxglove).
         #[arg(long, value_name = "FILE.mcap")]
         out: Option<std::path::PathBuf>,
@@ -77,6 +83,7 @@ fn main() -> ExitCode {
         }
         Command::Run {
             name,
+            setup,
             out,
             duration,
             dt,
@@ -87,8 +94,16 @@ fn main() -> ExitCode {
             let flag = interrupted.clone();
             // If the handler cannot be installed the run still works; Ctrl-C then just kills it.
             let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+            let target = match (&name, &setup) {
+                (Some(n), _) => Target::Scenario(n),
+                (None, Some(p)) => Target::Setup(p),
+                (None, None) => {
+                    eprintln!("flex-sim: give a scenario name or --setup FILE.toml");
+                    return ExitCode::FAILURE;
+                }
+            };
             match run(
-                &name,
+                target,
                 out.as_deref(),
                 duration,
                 dt,
@@ -117,8 +132,15 @@ fn main() -> ExitCode {
     }
 }
 
+/// What `flex-sim run` runs.
+#[derive(Clone, Copy)]
+enum Target<'a> {
+    Scenario(&'a str),
+    Setup(&'a std::path::Path),
+}
+
 fn run(
-    name: &str,
+    target: Target<'_>,
     out: Option<&std::path::Path>,
     duration: Option<f64>,
     dt: Option<f64>,
@@ -126,7 +148,11 @@ fn run(
     control_period: Option<f64>,
     interrupted: &AtomicBool,
 ) -> Result<scenarios::Summary> {
-    let info = scenarios::find(name)?;
+    let (name, default_period) = match target {
+        Target::Scenario(name) => (name.to_string(), scenarios::find(name)?.control_period),
+        Target::Setup(path) => (format!("setup {}", path.display()), None),
+    };
+    let name = name.as_str();
     let mode = match (mode, control_period) {
         (Some(Mode::Continuous), Some(_)) => {
             return Err(SimError::invalid_option(
@@ -136,7 +162,7 @@ fn run(
         }
         (Some(Mode::Continuous), None) => Some(ControlMode::Continuous),
         (Some(Mode::Sampled), p) => Some(ControlMode::Sampled {
-            period: p.or(info.control_period).unwrap_or(1e-3),
+            period: p.or(default_period).unwrap_or(1e-3),
         }),
         (None, Some(period)) => Some(ControlMode::Sampled { period }),
         (None, None) => None,
@@ -171,7 +197,25 @@ fn run(
         }
         Ok(())
     };
-    let result = scenarios::run(name, &options, sink, &mut progress);
+    let result = match target {
+        Target::Scenario(name) => scenarios::run(name, &options, sink, &mut progress),
+        Target::Setup(path) => Experiment::from_file_with(path, |s| {
+            s.run.duration = options.duration.or(s.run.duration);
+            s.run.dt = options.dt.or(s.run.dt);
+            match options.mode {
+                Some(ControlMode::Continuous) => {
+                    s.run.mode = Some("continuous".into());
+                    s.run.control_period = None;
+                }
+                Some(ControlMode::Sampled { period }) => {
+                    s.run.mode = Some("sampled".into());
+                    s.run.control_period = Some(period);
+                }
+                None => {}
+            }
+        })
+        .and_then(|mut x| x.run(sink, &mut progress)),
+    };
     if shown {
         eprintln!();
     }

@@ -11,7 +11,9 @@
 //! i·n + j; DESIGN §6); input τ (m·n). The springs are a type parameter ([`Springs`]), so the
 //! linear elastic plant is compiled without dynamic calls.
 
-use flex_ctrl::{ElasticDrives, NonlinearJoints, VsaJoints};
+use flex_ctrl::{
+    ElasticDrives, NonlinearJoints, ReferenceSample, ReferenceTrajectory, Trajectory, VsaJoints,
+};
 use flex_dyn::{Data, Model, forward_dynamics};
 
 use super::{SharedTransmission, copy, part_mut};
@@ -163,6 +165,8 @@ pub struct JointPlant<S> {
     link_torque: Vec<f64>,
     /// Spring torques τ_e,i (m·n).
     tau_e: Vec<f64>,
+    /// An external link-side joint torque τ_d(t) (n), with its sample buffer.
+    disturbance: Option<(ReferenceTrajectory, ReferenceSample)>,
 }
 
 /// Elastic joints of constant stiffness, eqs. (1–2) of 000_daacad520e10b47d.txt:
@@ -298,7 +302,21 @@ impl<S: Springs> JointPlant<S> {
             data: Data::new(model),
             link_torque: vec![0.0; n],
             tau_e: vec![0.0; m * n],
+            disturbance: None,
         })
+    }
+
+    /// The same plant with an external joint torque τ_d(t) acting on the links (n entries,
+    /// the value of `disturbance`): M q̈ + c + g + D_q q̇ + Σᵢ τ_e,i = τ_d.
+    ///
+    /// # Errors
+    /// `DimensionMismatch` unless the profile has n entries.
+    pub fn with_disturbance(mut self, disturbance: impl Into<ReferenceTrajectory>) -> Result<Self> {
+        let disturbance = disturbance.into();
+        let n = self.nv();
+        check_len("disturbance", n, disturbance.nv())?;
+        self.disturbance = Some((disturbance, ReferenceSample::new(n)));
+        Ok(self)
     }
 
     /// Number of joints n.
@@ -341,7 +359,7 @@ impl<S: Springs> Plant for JointPlant<S> {
         self.motors() * self.nv()
     }
 
-    fn derivative(&mut self, _t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<()> {
+    fn derivative(&mut self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<()> {
         let (n, m) = (self.nv(), self.motors());
         let [q, th, dq, dth] = self.split(x)?;
         check_len("u", m * n, u.len())?;
@@ -366,6 +384,12 @@ impl<S: Springs> Plant for JointPlant<S> {
         }
         for ((lt, d), v) in self.link_torque.iter_mut().zip(&self.d_q).zip(dq) {
             *lt -= d * v;
+        }
+        if let Some((profile, sample)) = self.disturbance.as_mut() {
+            profile.sample_into(t, sample)?;
+            for (lt, d) in self.link_torque.iter_mut().zip(sample.derivative(0)) {
+                *lt += d;
+            }
         }
         let qdd = forward_dynamics(&self.model, &mut self.data, q, dq, &self.link_torque)?;
         copy(part_mut(dx, 0, n, "dx")?, dq);

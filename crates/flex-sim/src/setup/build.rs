@@ -1,0 +1,741 @@
+//! From a checked [`Setup`] to a runnable [`Experiment`]: plant, controller, reference,
+//! initial state and integrator.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use flex_ctrl::{
+    AntagonisticConstantCancellation, CancellingPd, Constant, ConstantAntagonisticDrives,
+    ElasticDrives, ElasticLaw, FeedbackLinearization, Feedforward, FlGains, GravityCancellation,
+    Linear, LinearTracking, MotorPd, NonlinearCancellation, NonlinearJoints, PdConstantGravity,
+    PdGains, PdOnlineGravity, PdQuasiStatic, ReferenceSample, ReferenceTrajectory,
+    SharedTransmission, Trajectory, VsaCancellation, VsaJoints,
+};
+use flex_dyn::Model;
+
+use super::parts::{
+    Kind, at, bad, elastic_drives, kind_of, load_robot, merged, motor_params, optional, per_joint,
+    positive, profile, profile_end, reject, required, transmissions,
+};
+use super::spec::{ControllerSpec, Setup, Values};
+use crate::error::Result;
+use crate::laws::{AntagonisticLawController, LawController, SignalController, TrajectoryLog};
+use crate::plants::{AntagonisticPlant, ElasticPlant, JointPlant, NonlinearPlant, Springs};
+use crate::rk4::{ControlMode, Controller, Plant, Sim, steps_for};
+use crate::scenarios::{Summary, loaded_motors};
+use crate::sink::{Channel, Meta, Sink};
+
+/// A checked, built setup, ready to run (see [`Experiment::run`]).
+pub struct Experiment {
+    name: String,
+    sim: Sim<Box<dyn Plant + Send>, Box<dyn Controller + Send>>,
+    model: Model,
+    nv: usize,
+    duration: f64,
+    log_every: usize,
+    transient: f64,
+    /// What the tracking error is measured against: the reference, or the set-point.
+    target: Option<ReferenceTrajectory>,
+    mode: ControlMode,
+    /// The gravity-free twin under the open-loop τ₀ (`run.twin`), logged on `/twin`.
+    twin: Option<Sim<Box<dyn Plant + Send>, Box<dyn Controller + Send>>>,
+}
+
+impl std::fmt::Debug for Experiment {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Experiment")
+            .field("name", &self.name)
+            .field("nv", &self.nv)
+            .field("duration", &self.duration)
+            .field("mode", &self.mode)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Progress callback `(t, t_end)`; an error stops the run.
+pub type Progress<'a> = &'a mut dyn FnMut(f64, f64) -> Result<()>;
+
+impl Experiment {
+    /// The setup's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    pub(super) fn set_name(&mut self, name: String) {
+        self.name = name;
+    }
+
+    /// Number of joints.
+    pub fn nv(&self) -> usize {
+        self.nv
+    }
+
+    /// The plant's model (with the payload).
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// Simulated duration [s].
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// The simulation (plant, controller, state): step it by hand if you like.
+    pub fn sim_mut(&mut self) -> &mut Sim<Box<dyn Plant + Send>, Box<dyn Controller + Send>> {
+        &mut self.sim
+    }
+
+    /// Runs the setup, streaming records to `sink` (its `begin` is called here; the caller
+    /// calls `finish`), and returns the summary: `max_tracking_error` over the run after
+    /// `run.transient` (the check figure), `final_tracking_error`, `initial_error` and
+    /// `max_error_last_second` against the reference (or the regulator's set-point).
+    ///
+    /// # Errors
+    /// Whatever the plant, the controller or the sink returns.
+    pub fn run(&mut self, sink: &mut dyn Sink, progress: Progress<'_>) -> Result<Summary> {
+        let names = if self.model.joint_names().iter().all(|n| !n.is_empty()) {
+            self.model.joint_names().to_vec()
+        } else {
+            (1..=self.nv).map(|i| format!("joint{i}")).collect()
+        };
+        let integrator = self.sim.integrator();
+        sink.begin(
+            &Meta::new(&self.name, names)
+                .with_extra("dt", format!("{}", integrator.dt()))
+                .with_extra("mode", format!("{:?}", self.mode))
+                .with_extra("duration", format!("{}", self.duration)),
+        )?;
+        let mut sample = ReferenceSample::new(self.nv);
+        let (mut initial, mut after, mut last_second, mut last) = (0.0f64, 0.0f64, 0.0f64, 0.0);
+        let mut link_error = 0.0f64;
+        let (transient, t_end, n) = (self.transient, self.duration, self.nv);
+        let steps = steps_for(self.duration, self.sim.integrator().dt())?;
+        let every = self.log_every as u64;
+        for i in 0..=steps {
+            if i > 0 {
+                self.sim.step()?;
+                if let Some(tw) = self.twin.as_mut() {
+                    tw.step()?;
+                }
+            }
+            let t = self.sim.t();
+            let q = self.sim.state().get(..n).unwrap_or_default();
+            if let Some(r) = self.target.as_ref() {
+                r.sample_into(t, &mut sample)?;
+                let e = max_diff(q, sample.derivative(0));
+                if i == 0 {
+                    initial = e;
+                }
+                if t >= transient {
+                    after = after.max(e);
+                }
+                if t >= t_end - 1.0 {
+                    last_second = last_second.max(e);
+                }
+                last = e;
+            }
+            if let Some(tw) = self.twin.as_ref() {
+                link_error = link_error.max(max_diff(q, tw.state().get(..n).unwrap_or_default()));
+            }
+            if i == 0 || i.is_multiple_of(every) || i == steps {
+                self.sim.log_to(Channel::Robot, sink)?;
+                if let Some(tw) = self.twin.as_mut() {
+                    tw.log_to(Channel::Twin, sink)?;
+                }
+            }
+            if i.is_multiple_of(500) {
+                progress(t, t_end)?;
+            }
+        }
+        progress(self.sim.t(), t_end)?;
+        let mut figures = Vec::new();
+        if self.target.is_some() {
+            figures.extend([
+                ("final_tracking_error", last),
+                ("initial_error", initial),
+                ("max_error_last_second", last_second),
+            ]);
+        }
+        let (check, value) = match (self.target.is_some(), self.twin.is_some()) {
+            (true, twin) => {
+                if twin {
+                    figures.push(("max_link_error", link_error));
+                }
+                ("max_tracking_error", after)
+            }
+            (false, true) => ("max_link_error", link_error),
+            (false, false) => ("max_tracking_error", f64::NAN),
+        };
+        Ok(Summary {
+            scenario: format!("setup {}", self.name),
+            check,
+            value,
+            criterion: None,
+            figures,
+            steps,
+            t_end: self.sim.t(),
+        })
+    }
+}
+
+/// max |a − b| over the common length.
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+}
+
+// ---------------------------------------------------------------------------------------
+// The whole setup
+// ---------------------------------------------------------------------------------------
+
+pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
+    let name = setup.name.clone().unwrap_or_else(|| "setup".into());
+    let model = load_robot("robot", &setup.robot, base)?;
+    let n = model.nv();
+    let kind = kind_of(&setup.drives)?;
+    reject("drives", kind, &setup.drives)?;
+    if let Some(own) = &setup.controller.drives {
+        reject("controller.drives", kind, own)?;
+    }
+    // The plant's model: with the payload (the controller does not know it).
+    let plant_model = match &setup.payload {
+        Some(p) => model
+            .clone()
+            .with_payload(
+                &p.frame,
+                p.mass,
+                p.com.unwrap_or([0.0; 3]),
+                p.inertia.unwrap_or([[0.0; 3]; 3]),
+            )
+            .map_err(|e| bad("payload", e.to_string()))?,
+        None => model.clone(),
+    };
+    let ctrl_model = match &setup.controller.robot {
+        Some(r) => {
+            let m = load_robot("controller.robot", r, base)?;
+            if m.nv() != n {
+                return Err(bad(
+                    "controller.robot",
+                    format!("has {} joints, the plant {n}", m.nv()),
+                ));
+            }
+            m
+        }
+        None => model.clone(),
+    };
+    let ctrl_drives = merged(&setup.drives, setup.controller.drives.as_ref())?;
+
+    // Run options.
+    let run = &setup.run;
+    let dt = positive("run.dt", run.dt.unwrap_or(1e-4))?;
+    let mode = match (run.mode.as_deref(), run.control_period) {
+        (None | Some("continuous"), None) => ControlMode::Continuous,
+        (None | Some("continuous"), Some(_)) => {
+            return Err(bad(
+                "run.control_period",
+                "only applies to mode = \"sampled\"",
+            ));
+        }
+        (Some("sampled"), p) => ControlMode::Sampled {
+            period: positive("run.control_period", p.unwrap_or(1e-3))?,
+        },
+        (Some(other), _) => {
+            return Err(bad(
+                "run.mode",
+                format!("expected \"continuous\" or \"sampled\", got \"{other}\""),
+            ));
+        }
+    };
+    let log_period = positive("run.log_period", run.log_period.unwrap_or(1e-3))?;
+    let transient = run.transient.unwrap_or(0.0);
+    if !(transient.is_finite() && transient >= 0.0) {
+        return Err(bad("run.transient", "must be finite and >= 0"));
+    }
+
+    // The reference and the initial q it implies.
+    let init = setup.initial.clone().unwrap_or_default();
+    let explicit_q = init
+        .q
+        .as_ref()
+        .map(|q| per_joint("initial.q", q, n))
+        .transpose()?;
+    let reference = setup
+        .reference
+        .as_ref()
+        .map(|r| {
+            // A rest-to-rest motion without `start` starts at the initial q (default: zero).
+            let start = explicit_q.clone().unwrap_or_else(|| vec![0.0; n]);
+            profile("reference", r, n, Some(&start))
+        })
+        .transpose()?;
+    let r0 = reference
+        .as_ref()
+        .map(|r| r.sample(0.0))
+        .transpose()
+        .map_err(|e| bad("reference", e.to_string()))?;
+    let offset = optional("initial.offset", init.offset.as_ref(), n, 0.0)?;
+    let q0: Vec<f64> = match (&explicit_q, &r0) {
+        (Some(q), _) => q.clone(),
+        (None, Some(r0)) => r0
+            .derivative(0)
+            .iter()
+            .zip(&offset)
+            .map(|(q, o)| q + o)
+            .collect(),
+        (None, None) => offset.clone(),
+    };
+    let from = init.from.as_deref().unwrap_or("rest");
+    if !matches!(from, "rest" | "reference") {
+        return Err(bad(
+            "initial.from",
+            format!("expected \"rest\" or \"reference\", got \"{from}\""),
+        ));
+    }
+    let duration = match run.duration {
+        Some(d) => positive("run.duration", d)?,
+        None => reference
+            .as_ref()
+            .and_then(profile_end)
+            .map_or(5.0, |t| t + 1.0),
+    };
+    if dt > duration {
+        return Err(bad(
+            "run.dt",
+            format!("{dt} s is longer than the run ({duration} s)"),
+        ));
+    }
+    let log_every = ((log_period / dt).round() as usize).max(1);
+
+    let mut plant_drives_elastic = None;
+    // The plant (and, for `run.twin`, the same plant without gravity).
+    let make_plant = |plant_model: &Model,
+                      plant_drives_elastic: &mut Option<ElasticDrives>|
+     -> Result<Box<dyn Plant + Send>> {
+        Ok(match kind {
+            Kind::Elastic => {
+                let drives = elastic_drives("drives", &setup.drives, plant_model, base)?;
+                let p = ElasticPlant::new(plant_model, &drives)?;
+                *plant_drives_elastic = Some(drives);
+                Box::new(disturbed(p, setup, n)?)
+            }
+            Kind::Nonlinear => {
+                let ts = transmissions("drives", &setup.drives, n)?;
+                let [b, d_q, d_theta] = motor_params("drives", &setup.drives, n, 1)?;
+                let joints = at("drives", NonlinearJoints::new(ts, &b, &d_q, &d_theta))?;
+                Box::new(disturbed(
+                    NonlinearPlant::from_joints(plant_model, &joints)?,
+                    setup,
+                    n,
+                )?)
+            }
+            Kind::Antagonistic => {
+                let ts = transmissions("drives", &setup.drives, n)?;
+                let [b, d_q, d_theta] = motor_params("drives", &setup.drives, n, 2)?;
+                let joints = at("drives", VsaJoints::new(ts, &b, &d_q, &d_theta))?;
+                Box::new(disturbed(
+                    AntagonisticPlant::from_joints(plant_model, &joints)?,
+                    setup,
+                    n,
+                )?)
+            }
+            Kind::AntagonisticLinear => {
+                let m = setup.drives.motors.unwrap_or(2);
+                let k = per_joint(
+                    "drives.k",
+                    required("drives.k", setup.drives.k.as_ref())?,
+                    m * n,
+                )?;
+                let [b, d_q, d_theta] = motor_params("drives", &setup.drives, n, m)?;
+                if m != 2 {
+                    return Err(bad(
+                        "drives.motors",
+                        "the simulator's antagonistic plant has 2 motors per joint",
+                    ));
+                }
+                let lin = |i: usize| -> Result<Vec<SharedTransmission>> {
+                    k.get(i * n..(i + 1) * n)
+                        .unwrap_or_default()
+                        .iter()
+                        .map(|k| {
+                            Ok(Arc::new(at("drives.k", Linear::new(*k))?) as SharedTransmission)
+                        })
+                        .collect()
+                };
+                let split =
+                    |v: &[f64], i: usize| v.get(i * n..(i + 1) * n).unwrap_or_default().to_vec();
+                let motors = crate::plants::AntagonisticMotors {
+                    b: [split(&b, 0), split(&b, 1)],
+                    d_theta: [split(&d_theta, 0), split(&d_theta, 1)],
+                    d_q,
+                };
+                Box::new(disturbed(
+                    AntagonisticPlant::new(plant_model, [lin(0)?, lin(1)?], motors)?,
+                    setup,
+                    n,
+                )?)
+            }
+        })
+    };
+    let plant = make_plant(&plant_model, &mut plant_drives_elastic)?;
+    let twin_plant = if run.twin.unwrap_or(false) {
+        let free = crate::plants::without_gravity(&plant_model)?;
+        Some(make_plant(&free, &mut None)?)
+    } else {
+        None
+    };
+    // The controller, with what it believes.
+    let c = &setup.controller;
+    let tau0 = |m: usize| -> Result<Option<ReferenceTrajectory>> {
+        c.tau0
+            .as_ref()
+            .map(|p| profile("controller.tau0", p, m * n, None))
+            .transpose()
+    };
+    let target = match (&c.target, &reference) {
+        (Some(t), _) => Some(per_joint("controller.target", t, n)?),
+        (None, Some(r)) => {
+            let end = profile_end(r).unwrap_or(0.0);
+            Some(at("reference", r.sample(end))?.derivative(0).to_vec())
+        }
+        (None, None) => Some(q0.clone()),
+    };
+    let mut measured: Option<ReferenceTrajectory> = reference.clone();
+    let controller: Box<dyn Controller + Send> = match kind {
+        Kind::Elastic => {
+            let drives = elastic_drives("controller.drives", &ctrl_drives, &ctrl_model, base)?;
+            let law = elastic_law(
+                c,
+                &ctrl_model,
+                &drives,
+                target.as_deref(),
+                reference.is_some(),
+            )?;
+            // A regulator is measured against its set-point.
+            if REGULATORS.contains(&law.kind())
+                && let Some(t) = &target
+            {
+                measured = Some(at("controller.target", Constant::new(t))?.into());
+            }
+            let mut lc = LawController::new(law);
+            if let Some(r) = reference.clone() {
+                lc = lc.with_reference(r)?;
+            }
+            if let Some(p) = tau0(1)? {
+                lc = lc.with_tau0(p)?;
+            }
+            Box::new(lc)
+        }
+        Kind::Nonlinear => {
+            expect_kind(c, &["nonlinear_cancellation"], "nonlinear")?;
+            let ts = transmissions("controller.drives", &ctrl_drives, n)?;
+            let [b, d_q, d_theta] = motor_params("controller.drives", &ctrl_drives, n, 1)?;
+            let joints = at(
+                "controller.drives",
+                NonlinearJoints::new(ts, &b, &d_q, &d_theta),
+            )?;
+            let mut lc = LawController::new(at(
+                "controller",
+                NonlinearCancellation::new(&ctrl_model, &joints),
+            )?);
+            if let Some(p) = tau0(1)? {
+                lc = lc.with_tau0(p)?;
+            }
+            Box::new(lc)
+        }
+        Kind::Antagonistic => {
+            expect_kind(c, &["vsa_cancellation"], "antagonistic")?;
+            let ts = transmissions("controller.drives", &ctrl_drives, n)?;
+            let [b, d_q, d_theta] = motor_params("controller.drives", &ctrl_drives, n, 2)?;
+            let joints = at("controller.drives", VsaJoints::new(ts, &b, &d_q, &d_theta))?;
+            let mut lc = AntagonisticLawController::new(at(
+                "controller",
+                VsaCancellation::new(&ctrl_model, &joints),
+            )?);
+            if let Some(p) = tau0(2)? {
+                lc = lc.with_tau0(p)?;
+            }
+            Box::new(lc)
+        }
+        Kind::AntagonisticLinear => {
+            expect_kind(
+                c,
+                &["antagonistic_constant_cancellation"],
+                "antagonistic_linear",
+            )?;
+            let m = ctrl_drives.motors.unwrap_or(2);
+            let k = per_joint(
+                "controller.drives.k",
+                required("controller.drives.k", ctrl_drives.k.as_ref())?,
+                m * n,
+            )?;
+            let [b, d_q, d_theta] = motor_params("controller.drives", &ctrl_drives, n, m)?;
+            let drives = at(
+                "controller.drives",
+                ConstantAntagonisticDrives::new(m, &k, &b, &d_q, &d_theta),
+            )?;
+            let alpha = per_joint(
+                "controller.alpha",
+                required("controller.alpha", c.alpha.as_ref())?,
+                m * n,
+            )?;
+            let law = at(
+                "controller",
+                AntagonisticConstantCancellation::new(&ctrl_model, &drives, &alpha),
+            )?;
+            let mut lc = AntagonisticLawController::new(law);
+            if let Some(p) = tau0(m)? {
+                lc = lc.with_tau0(p)?;
+            }
+            Box::new(lc)
+        }
+    };
+
+    // The initial state.
+    let motors = match kind {
+        Kind::Elastic | Kind::Nonlinear => 1,
+        Kind::Antagonistic | Kind::AntagonisticLinear => 2,
+    };
+    let x0 = initial_state(
+        &init,
+        from,
+        kind,
+        &q0,
+        r0.as_ref(),
+        plant_drives_elastic.as_ref(),
+        &plant_model,
+        motors,
+        n,
+    )?;
+    if x0.len() != plant.state_dim() {
+        return Err(bad(
+            "initial",
+            format!("expected a state of {} entries", plant.state_dim()),
+        ));
+    }
+    let twin = match twin_plant {
+        Some(p) => {
+            let m = if matches!(kind, Kind::Elastic | Kind::Nonlinear) {
+                1
+            } else {
+                2
+            };
+            let input = match tau0(m)? {
+                Some(p) => p,
+                None => at("controller.tau0", Constant::new(&vec![0.0; m * n]))?.into(),
+            };
+            let c: Box<dyn Controller + Send> = Box::new(SignalController::new(input));
+            Some(Sim::new(p, c, &x0, dt, mode)?)
+        }
+        None => None,
+    };
+    let mut sim = Sim::new(plant, controller, &x0, dt, mode)?;
+    if let Some(r) = reference.clone() {
+        sim = sim.with_reference(Box::new(TrajectoryLog::new(r)));
+    }
+    Ok(Experiment {
+        name,
+        sim,
+        model: plant_model,
+        nv: n,
+        duration,
+        log_every,
+        transient,
+        target: measured,
+        mode,
+        twin,
+    })
+}
+
+fn disturbed<S: Springs>(p: JointPlant<S>, setup: &Setup, n: usize) -> Result<JointPlant<S>> {
+    match &setup.disturbance {
+        Some(d) => p.with_disturbance(profile("disturbance", d, n, None)?),
+        None => Ok(p),
+    }
+}
+
+fn expect_kind(c: &ControllerSpec, allowed: &[&str], plant: &str) -> Result<()> {
+    if allowed.contains(&c.kind.as_str()) {
+        Ok(())
+    } else {
+        Err(bad(
+            "controller.kind",
+            format!(
+                "`{}` does not fit a plant of kind {plant} (use {})",
+                c.kind,
+                allowed.join(", ")
+            ),
+        ))
+    }
+}
+
+/// The set-point regulators among [`ELASTIC_LAWS`].
+const REGULATORS: &[&str] = &[
+    "cancelling_pd",
+    "motor_pd",
+    "pd_constant_gravity",
+    "pd_online_gravity",
+    "pd_quasi_static",
+];
+
+/// Every law of model (1–2), by its snake_case kind.
+const ELASTIC_LAWS: &[&str] = &[
+    "gravity_cancellation",
+    "cancelling_pd",
+    "motor_pd",
+    "pd_constant_gravity",
+    "pd_online_gravity",
+    "pd_quasi_static",
+    "feedback_linearization",
+    "linear_tracking",
+];
+
+fn elastic_law(
+    c: &ControllerSpec,
+    model: &Model,
+    drives: &ElasticDrives,
+    target: Option<&[f64]>,
+    has_reference: bool,
+) -> Result<Box<dyn ElasticLaw + Send>> {
+    let n = model.nv();
+    let pd = || -> Result<PdGains> {
+        let kp = per_joint(
+            "controller.kp",
+            required("controller.kp", c.kp.as_ref())?,
+            n,
+        )?;
+        let kd = per_joint(
+            "controller.kd",
+            required("controller.kd", c.kd.as_ref())?,
+            n,
+        )?;
+        at("controller", PdGains::new(&kp, &kd))
+    };
+    let q_d = || required("controller.target", target);
+    let needs_reference = |law: &str| {
+        if has_reference {
+            Ok(())
+        } else {
+            Err(bad(
+                "reference",
+                format!("{law} tracks a reference: give [reference]"),
+            ))
+        }
+    };
+    let key = "controller";
+    Ok(match c.kind.as_str() {
+        "gravity_cancellation" => Box::new(at(key, GravityCancellation::new(model, drives))?),
+        "cancelling_pd" => Box::new(at(key, CancellingPd::new(model, drives, &pd()?, q_d()?))?),
+        "motor_pd" => Box::new(at(key, MotorPd::new(model, drives, &pd()?, q_d()?))?),
+        "pd_constant_gravity" => Box::new(at(
+            key,
+            PdConstantGravity::new(model, drives, &pd()?, q_d()?),
+        )?),
+        "pd_online_gravity" => Box::new(at(
+            key,
+            PdOnlineGravity::new(model, drives, &pd()?, q_d()?),
+        )?),
+        "pd_quasi_static" => Box::new(at(key, PdQuasiStatic::new(model, drives, &pd()?, q_d()?))?),
+        "feedback_linearization" => {
+            needs_reference("feedback_linearization")?;
+            let gains = match (c.poles, &c.gains) {
+                (Some(l), None) => at(
+                    "controller.poles",
+                    FlGains::from_pole(n, positive("controller.poles", l)?),
+                )?,
+                (None, Some([k0, k1, k2, k3])) => {
+                    let g =
+                        |i: usize, v: &Values| per_joint(&format!("controller.gains[{i}]"), v, n);
+                    at(
+                        "controller.gains",
+                        FlGains::new(&g(0, k0)?, &g(1, k1)?, &g(2, k2)?, &g(3, k3)?),
+                    )?
+                }
+                (None, None) => {
+                    return Err(bad(
+                        "controller.poles",
+                        "missing (or give controller.gains)",
+                    ));
+                }
+                (Some(_), Some(_)) => {
+                    return Err(bad(
+                        "controller.gains",
+                        "give either poles or gains, not both",
+                    ));
+                }
+            };
+            Box::new(at(key, FeedbackLinearization::new(model, drives, &gains))?)
+        }
+        "linear_tracking" => {
+            needs_reference("linear_tracking")?;
+            Box::new(at(key, LinearTracking::new(model, drives, &pd()?))?)
+        }
+        other => {
+            let known = other.ends_with("_cancellation") || other.ends_with("_fl");
+            return Err(bad(
+                "controller.kind",
+                if known {
+                    format!(
+                        "`{other}` does not fit a plant of kind elastic (use {})",
+                        ELASTIC_LAWS.join(", ")
+                    )
+                } else {
+                    format!(
+                        "unknown law `{other}` (for elastic drives: {})",
+                        ELASTIC_LAWS.join(", ")
+                    )
+                },
+            ));
+        }
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn initial_state(
+    init: &super::spec::InitialSpec,
+    from: &str,
+    kind: Kind,
+    q0: &[f64],
+    r0: Option<&ReferenceSample>,
+    drives: Option<&ElasticDrives>,
+    plant_model: &Model,
+    motors: usize,
+    n: usize,
+) -> Result<Vec<f64>> {
+    let mn = motors * n;
+    let explicit = |k: &str, v: &Option<Values>, len: usize| {
+        v.as_ref()
+            .map(|v| per_joint(&format!("initial.{k}"), v, len))
+            .transpose()
+    };
+    let (theta, dq, dtheta) = (
+        explicit("theta", &init.theta, mn)?,
+        explicit("dq", &init.dq, n)?,
+        explicit("dtheta", &init.dtheta, mn)?,
+    );
+    let (mut th0, mut dq0, mut dth0) = (None, vec![0.0; n], vec![0.0; mn]);
+    if from == "reference" {
+        let (Some(r0), Kind::Elastic, Some(drives)) = (r0, kind, drives) else {
+            return Err(bad(
+                "initial.from",
+                "\"reference\" needs a reference and elastic drives (it uses the feedforward)",
+            ));
+        };
+        let mut ff = at("initial", Feedforward::new(plant_model, drives))?;
+        let out = at("initial", ff.compute(&r0.view()))?;
+        th0 = Some(out.theta.as_slice().to_vec());
+        dth0 = out.dtheta.as_slice().to_vec();
+        dq0 = r0.derivative(1).to_vec();
+    }
+    let th = match (theta, th0) {
+        (Some(t), _) => t,
+        (None, Some(t)) => t,
+        (None, None) => match (kind, drives) {
+            (Kind::Elastic, Some(d)) => loaded_motors(plant_model, q0, d.stiffness().as_slice())?,
+            // Nonlinear and antagonistic joints start with the motors at the links' positions
+            // unless given (their static equilibrium depends on the pre-charge).
+            _ => (0..motors).flat_map(|_| q0.iter().copied()).collect(),
+        },
+    };
+    Ok([q0.to_vec(), th, dq.unwrap_or(dq0), dtheta.unwrap_or(dth0)].concat())
+}

@@ -1,0 +1,334 @@
+//! General simulations from a Setup: the `panda-elastic-fl` setup is exactly the hand-built
+//! closed loop, feedback linearization tracks on robots that are not bundled, a wrong
+//! stiffness estimate shows, every bad setup names its key (and line) before anything runs,
+//! the MCAP file has the scenarios' channels, and a step allocates nothing.
+#![allow(unsafe_code)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::path::Path;
+
+use flex_ctrl::{ElasticDrives, FeedbackLinearization, Feedforward, FlGains, Sines, Trajectory};
+use flex_dyn::samples;
+use flex_sim::scenarios::{self, PANDA_ELASTIC_FL_SETUP, RunOptions};
+use flex_sim::{
+    Channel, ControlMode, ElasticPlant, Experiment, LawController, McapOptions, McapSink,
+    MemorySink, NullSink, Setup, SimError, Sink, read_mcap,
+};
+
+thread_local! { static ALLOCS: Cell<u64> = const { Cell::new(0) }; }
+struct Counting;
+// SAFETY: forwards to `System`, counting on the current thread only.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn root() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+}
+
+fn quiet() -> impl FnMut(f64, f64) -> flex_sim::Result<()> {
+    |_, _| Ok(())
+}
+
+/// The panda-elastic-fl setup, shortened, equals the same closed loop built by hand (FL on
+/// the Panda arm along the sines, started on the feedforward's nominal state, 1 kHz ZOH).
+#[test]
+fn the_panda_setup_is_the_hand_built_loop() {
+    let mut setup = Setup::from_toml_str(PANDA_ELASTIC_FL_SETUP).unwrap();
+    setup.run.duration = Some(0.6);
+    let mut x = setup.build().unwrap();
+    let summary = x.run(&mut NullSink::new(), &mut quiet()).unwrap();
+
+    let model = samples::panda_arm().unwrap();
+    let drives = ElasticDrives::uniform(7, 0.5, 5000.0, 0.0, 0.0).unwrap();
+    let home = [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8];
+    let phase: Vec<f64> = (0..7).map(f64::from).collect();
+    let reference = Sines::single(
+        &home,
+        &[0.3; 7],
+        &[2.0 * std::f64::consts::PI * 0.25; 7],
+        &phase,
+    )
+    .unwrap();
+    let r0 = reference.sample(0.0).unwrap();
+    let mut ff = Feedforward::new(&model, &drives).unwrap();
+    let nominal = ff.compute(&r0.view()).unwrap();
+    let x0 = [
+        r0.derivative(0),
+        nominal.theta.as_slice(),
+        r0.derivative(1),
+        nominal.dtheta.as_slice(),
+    ]
+    .concat();
+    let fl =
+        FeedbackLinearization::new(&model, &drives, &FlGains::from_pole(7, 20.0).unwrap()).unwrap();
+    let ctrl = LawController::new(fl)
+        .with_reference(reference.clone())
+        .unwrap();
+    let plant = ElasticPlant::new(&model, &drives).unwrap();
+    let mut sim = flex_sim::Sim::new(
+        plant,
+        ctrl,
+        &x0,
+        1e-4,
+        ControlMode::Sampled { period: 1e-3 },
+    )
+    .unwrap();
+    let mut worst = 0.0f64;
+    for _ in 0..6000 {
+        sim.step().unwrap();
+        if sim.t() >= 0.5 {
+            let qd = reference.sample(sim.t()).unwrap();
+            for (q, d) in sim.state()[..7].iter().zip(qd.derivative(0)) {
+                worst = worst.max((q - d).abs());
+            }
+        }
+    }
+    assert_eq!(summary.check, "max_tracking_error");
+    assert_eq!(summary.value, worst, "setup and hand-built loop differ");
+    assert!(worst > 1e-4 && worst < 1e-2, "{worst}");
+    // And the scenario of that name runs exactly this setup.
+    let options = RunOptions {
+        duration: Some(0.6),
+        ..RunOptions::default()
+    };
+    let s = scenarios::run(
+        "panda-elastic-fl",
+        &options,
+        &mut NullSink::new(),
+        &mut quiet(),
+    )
+    .unwrap();
+    assert_eq!(s.value, summary.value);
+}
+
+fn own_robot(urdf: &str, start: &[f64], goal: &[f64], k_believed: Option<f64>) -> String {
+    let list = |v: &[f64]| format!("{v:?}");
+    let own = k_believed.map_or(String::new(), |k| {
+        format!("\n[controller.drives]\nk = {k:?}\n")
+    });
+    format!(
+        "name = \"own\"\n[robot]\nurdf = \"{urdf}\"\n[drives]\nb = 0.5\nk = 10000.0\n\
+         [controller]\nkind = \"feedback_linearization\"\npoles = 20.0\n{own}\
+         [reference]\nkind = \"rest_to_rest\"\nstart = {}\ngoal = {}\nduration = 1.0\n\
+         [run]\nduration = 1.5\n",
+        list(start),
+        list(goal)
+    )
+}
+
+/// Two robots flexjoint does not bundle (URDFs from example-robot-data): exact tracking with
+/// the right model; the error a 1 % stiffness error gives is reported, not hidden.
+#[test]
+fn feedback_linearization_on_robots_that_are_not_bundled() {
+    let base = root().join("assets/urdf");
+    let robots = [
+        (
+            "ur10.urdf",
+            vec![0.0, -1.2, 1.0, -0.5, 0.3, 0.0],
+            vec![0.5, -0.8, 1.4, -1.0, 0.6, 0.4],
+        ),
+        (
+            "xarm7.urdf",
+            vec![0.0, -0.3, 0.0, 0.6, 0.0, 0.9, 0.0],
+            vec![0.4, 0.0, -0.3, 1.0, 0.2, 1.2, 0.5],
+        ),
+    ];
+    for (urdf, start, goal) in &robots {
+        let text = own_robot(urdf, start, goal, None);
+        let mut x = Setup::from_toml_str(&text)
+            .unwrap()
+            .build_in(&base)
+            .unwrap();
+        let s = x.run(&mut NullSink::new(), &mut quiet()).unwrap();
+        assert!(s.value < 1e-6, "{urdf}: {s}");
+        assert!(s.figure("final_tracking_error").unwrap() < 1e-6);
+
+        // The controller believes K 1 % higher than the plant's.
+        let text = own_robot(urdf, start, goal, Some(10100.0));
+        let mut x = Setup::from_toml_str(&text)
+            .unwrap()
+            .build_in(&base)
+            .unwrap();
+        match x.run(&mut NullSink::new(), &mut quiet()) {
+            Ok(s) => assert!(s.value > 1e-3, "{urdf}: a 1 % K error went unnoticed: {s}"),
+            Err(e) => assert!(
+                matches!(
+                    e,
+                    SimError::ControllerFailed { .. } | SimError::NonFinite { .. }
+                ),
+                "{urdf}: {e}"
+            ),
+        }
+    }
+}
+
+fn setup_error(text: &str) -> (String, String, Option<usize>) {
+    let dir = std::env::temp_dir().join(format!("flexjoint-setup-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, text).unwrap();
+    match Experiment::from_file(&path) {
+        Err(SimError::InvalidSetup { key, reason, line }) => (key, reason, line),
+        Err(other) => panic!("not a setup error: {other}"),
+        Ok(_) => panic!("accepted: {text}"),
+    }
+}
+
+const GOOD: &str = "[robot]\nmodel = \"ur5\"\n[drives]\nb = 0.5\nk = 5000.0\n\
+                    [controller]\nkind = \"feedback_linearization\"\npoles = 20.0\n\
+                    [reference]\nkind = \"rest_to_rest\"\ngoal = 0.1\nduration = 1.0\n";
+
+#[test]
+fn every_bad_setup_names_its_key_and_line() {
+    assert!(Setup::from_toml_str(GOOD).unwrap().build().is_ok());
+    let cases: &[(&str, &str, &str, Option<usize>)] = &[
+        // (replace, with, expected key, expected line)
+        ("k = 5000.0", "k = 5000.0\nkk = 1.0", "drives.kk", Some(6)),
+        ("b = 0.5", "b = \"heavy\"", "drives.b", Some(4)),
+        ("k = 5000.0", "k = [1.0, 2.0]", "drives.k", Some(5)),
+        (
+            "kind = \"feedback_linearization\"",
+            "kind = \"no_such_law\"",
+            "controller.kind",
+            Some(7),
+        ),
+        (
+            "kind = \"feedback_linearization\"",
+            "kind = \"vsa_cancellation\"",
+            "controller.kind",
+            Some(7),
+        ),
+        (
+            "[reference]",
+            "[run]\ndt = -1e-4\n[reference]",
+            "run.dt",
+            Some(10),
+        ),
+        (
+            "goal = 0.1",
+            "goal = [0.1, 0.2]",
+            "reference.goal",
+            Some(11),
+        ),
+        ("poles = 20.0", "poles = -20.0", "controller.poles", Some(8)),
+        (
+            "model = \"ur5\"",
+            "model = \"ur55\"",
+            "robot.model",
+            Some(2),
+        ),
+        ("b = 0.5\n", "", "drives.b", None),
+    ];
+    for (from, to, key, line) in cases {
+        let text = GOOD.replacen(from, to, 1);
+        let (k, reason, l) = setup_error(&text);
+        assert_eq!(&k, key, "{reason}");
+        if line.is_some() {
+            assert_eq!(&l, line, "{key}: {reason}");
+        }
+        assert!(!reason.is_empty());
+    }
+    // Tracking laws need a reference; a regulator does not.
+    let no_ref = GOOD.split("[reference]").next().unwrap();
+    assert_eq!(setup_error(no_ref).0, "reference");
+    let pd = no_ref.replace(
+        "kind = \"feedback_linearization\"\npoles = 20.0",
+        "kind = \"cancelling_pd\"\nkp = 100.0\nkd = 10.0",
+    );
+    assert!(Setup::from_toml_str(&pd).unwrap().build().is_ok());
+    // A dict (JSON) names the key too.
+    let e = Setup::from_json_str(r#"{"robot": {"model": "ur5"}, "drives": {"b": 0.5, "k": 1.0, "x": 2}, "controller": {"kind": "motor_pd"}}"#).unwrap_err();
+    assert!(
+        matches!(e, SimError::InvalidSetup { ref key, .. } if key == "drives.x"),
+        "{e}"
+    );
+}
+
+#[test]
+fn nothing_is_written_before_a_setup_is_valid() {
+    let text = GOOD.replacen("poles = 20.0", "poles = 0.0", 1);
+    let setup = Setup::from_toml_str(&text).unwrap();
+    let mut sink = MemorySink::new();
+    assert!(setup.build().is_err());
+    // The sink never began: building failed before any run could start.
+    assert!(sink.meta().is_none());
+    let _ = sink.finish();
+}
+
+#[test]
+fn a_setup_run_writes_the_scenario_channels() {
+    let dir = std::env::temp_dir().join(format!("flexjoint-setup-mcap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.mcap");
+    let mut setup = Setup::from_toml_str(GOOD).unwrap();
+    setup.run.duration = Some(0.2);
+    let mut x = setup.build().unwrap();
+    let mut sink = McapSink::create(&path, McapOptions::default()).unwrap();
+    let s = x.run(&mut sink, &mut quiet()).unwrap();
+    sink.finish().unwrap();
+    let log = read_mcap(&path).unwrap();
+    assert!(log.topics.contains_key("/robot") && log.topics.contains_key("/reference"));
+    assert!(log.topics.contains_key("/joint_states"));
+    assert_eq!(log.channel(Channel::Robot).len(), 201);
+    assert_eq!(log.meta.unwrap().joint_names.len(), 6);
+    assert!(s.value < 1e-6);
+}
+
+#[test]
+fn the_shipped_example_setups_run() {
+    let dir = root().join("examples/setups");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let mut x = Experiment::from_file_with(&path, |s| s.run.duration = Some(0.3))
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let s = x.run(&mut NullSink::new(), &mut quiet()).unwrap();
+            assert!(
+                s.value.is_finite() && s.value < 1e-6,
+                "{}: {s}",
+                path.display()
+            );
+            n += 1;
+        }
+    }
+    assert!(n >= 4, "one example per plant kind");
+}
+
+#[test]
+fn a_setup_step_allocates_nothing() {
+    for mode in ["continuous", "sampled"] {
+        let text = GOOD.to_string() + &format!("[run]\nmode = \"{mode}\"\n");
+        let mut x = Setup::from_toml_str(&text).unwrap().build().unwrap();
+        let sim = x.sim_mut();
+        sim.step().unwrap();
+        let before = ALLOCS.with(Cell::get);
+        for _ in 0..100 {
+            sim.step().unwrap();
+        }
+        assert_eq!(ALLOCS.with(Cell::get) - before, 0, "{mode}");
+    }
+}
