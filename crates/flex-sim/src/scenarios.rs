@@ -625,7 +625,7 @@ pub(crate) fn offset(q: &[f64], dq: &[f64]) -> Vec<f64> {
 /// The motor positions that hold the links still at `q` against gravity with linear springs
 /// of stiffness `k`: θ = q + K⁻¹g(q), the static equilibrium of (1–2) of
 /// 000_daacad520e10b47d.txt (allocates; for initial states).
-pub(crate) fn loaded_motors(model: &Model, q: &[f64], k: &[f64]) -> Result<Vec<f64>> {
+pub fn static_motor_positions(model: &Model, q: &[f64], k: &[f64]) -> Result<Vec<f64>> {
     let mut data = Data::new(model);
     let g = gravity(model, &mut data, q)?;
     Ok(q.iter()

@@ -13,7 +13,7 @@ use flex_ctrl::{
 use flex_dyn::samples;
 
 use super::{
-    Config, Progress, Summary, loaded_motors, meta, offset, sect_2_1_input, twin_pair,
+    Config, Progress, Summary, meta, offset, sect_2_1_input, static_motor_positions, twin_pair,
     two_link_reference,
 };
 use crate::error::Result;
@@ -298,7 +298,7 @@ fn vsa_fl_run<S: StiffnessDynamics + Send + Clone + 'static>(
         .zip([1.1, 0.9])
         .map(|(k, f)| k * f)
         .collect();
-    let th0 = loaded_motors(&model, &q0, &k_init)?;
+    let th0 = static_motor_positions(&model, &q0, &k_init)?;
     let x0 = [
         q0.clone(),
         th0,

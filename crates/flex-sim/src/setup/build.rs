@@ -18,11 +18,11 @@ use super::parts::{
     positive, profile, profile_end, reject, required, transmissions,
 };
 use super::spec::{ControllerSpec, Setup, Values};
-use crate::error::Result;
+use crate::error::{Result, SimError};
 use crate::laws::{AntagonisticLawController, LawController, SignalController, TrajectoryLog};
 use crate::plants::{AntagonisticPlant, ElasticPlant, JointPlant, NonlinearPlant, Springs};
 use crate::rk4::{ControlMode, Controller, Plant, Sim, steps_for};
-use crate::scenarios::{Summary, loaded_motors};
+use crate::scenarios::{Summary, static_motor_positions};
 use crate::sink::{Channel, Meta, Sink};
 
 /// A checked, built setup, ready to run (see [`Experiment::run`]).
@@ -56,6 +56,57 @@ impl std::fmt::Debug for Experiment {
 pub type Progress<'a> = &'a mut dyn FnMut(f64, f64) -> Result<()>;
 
 impl Experiment {
+    /// An experiment from a simulation built by hand (what the Python `Simulation` does):
+    /// its summary measures the tracking error against `reference` when there is one.
+    /// `log_period` [s] sets how often records are logged (at least every step).
+    pub fn from_sim(
+        name: &str,
+        sim: Sim<Box<dyn Plant + Send>, Box<dyn Controller + Send>>,
+        model: &Model,
+        reference: Option<ReferenceTrajectory>,
+        log_period: f64,
+    ) -> Self {
+        let dt = sim.integrator().dt();
+        let mode = sim.integrator().mode();
+        let log_every = if log_period.is_finite() && log_period > 0.0 {
+            ((log_period / dt).round() as usize).max(1)
+        } else {
+            1
+        };
+        Self {
+            name: name.to_string(),
+            nv: model.nv(),
+            model: model.clone(),
+            sim,
+            duration: 0.0,
+            log_every,
+            transient: 0.0,
+            target: reference,
+            mode,
+            twin: None,
+        }
+    }
+
+    /// Sets the duration of the next [`Experiment::run`] [s].
+    ///
+    /// # Errors
+    /// `InvalidOption` unless finite and ≥ 0.
+    pub fn set_duration(&mut self, duration: f64) -> Result<()> {
+        if !(duration.is_finite() && duration >= 0.0) {
+            return Err(SimError::invalid_option(
+                "duration",
+                format!("must be finite and >= 0, got {duration}"),
+            ));
+        }
+        self.duration = duration;
+        Ok(())
+    }
+
+    /// The simulation (plant, controller, state), read-only.
+    pub fn sim(&self) -> &Sim<Box<dyn Plant + Send>, Box<dyn Controller + Send>> {
+        &self.sim
+    }
+
     /// The setup's name.
     pub fn name(&self) -> &str {
         &self.name
@@ -108,7 +159,8 @@ impl Experiment {
         let mut sample = ReferenceSample::new(self.nv);
         let (mut initial, mut after, mut last_second, mut last) = (0.0f64, 0.0f64, 0.0f64, 0.0);
         let mut link_error = 0.0f64;
-        let (transient, t_end, n) = (self.transient, self.duration, self.nv);
+        let (transient, n) = (self.transient, self.nv);
+        let t_end = self.sim.t() + self.duration;
         let steps = steps_for(self.duration, self.sim.integrator().dt())?;
         let every = self.log_every as u64;
         for i in 0..=steps {
@@ -731,7 +783,9 @@ fn initial_state(
         (Some(t), _) => t,
         (None, Some(t)) => t,
         (None, None) => match (kind, drives) {
-            (Kind::Elastic, Some(d)) => loaded_motors(plant_model, q0, d.stiffness().as_slice())?,
+            (Kind::Elastic, Some(d)) => {
+                static_motor_positions(plant_model, q0, d.stiffness().as_slice())?
+            }
             // Nonlinear and antagonistic joints start with the motors at the links' positions
             // unless given (their static equilibrium depends on the pre-charge).
             _ => (0..motors).flat_map(|_| q0.iter().copied()).collect(),
