@@ -154,6 +154,45 @@ pub(crate) fn vector_any_len(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec
     Ok(v)
 }
 
+/// A 2-D array-like of any shape `(rows, cols)` (finite values), its entries row-major.
+pub(crate) fn matrix_any(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(usize, usize, Vec<f64>)> {
+    let array = float_array(obj, || {
+        format!("{what}: cannot convert to a 2-D float64 array")
+    })?;
+    let &[rows, cols] = array.shape() else {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected a 2-D array, got shape {}",
+            shape_text(array.shape())
+        )));
+    };
+    // `iter` walks the array in logical (row-major) order whatever its memory layout.
+    let v: Vec<f64> = array.as_array().iter().copied().collect();
+    check_finite(what, &v)?;
+    Ok((rows, cols, v))
+}
+
+/// A 2-D array-like of shape `(rows, cols)` (finite values), its entries row-major;
+/// `ValueError("{what}: expected shape (rows, cols), got …")` otherwise.
+pub(crate) fn matrix(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    rows: usize,
+    cols: usize,
+) -> PyResult<Vec<f64>> {
+    let array = float_array(obj, || {
+        format!("{what}: cannot convert to a float64 array of shape ({rows}, {cols})")
+    })?;
+    if array.shape() != [rows, cols] {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected shape ({rows}, {cols}), got {}",
+            shape_text(array.shape())
+        )));
+    }
+    let v: Vec<f64> = array.as_array().iter().copied().collect();
+    check_finite(what, &v)?;
+    Ok(v)
+}
+
 /// The vector of the fixed size `N` (e.g. a gravity vector of 3).
 pub(crate) fn fixed<const N: usize>(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; N]> {
     let v = vector(obj, what, N)?;

@@ -8,9 +8,12 @@
 //! - [`convert`]: argument conversion (array-likes → checked `Vec<f64>`) and result arrays;
 //! - [`dynamics`]: `Model` (flex-dyn);
 //! - [`transmissions`]: `Linear`, `Cubic`, `VsaII` and the deformation solvers (flex-ctrl);
+//! - [`reference`]: `Reference` (the trajectories of flex-ctrl);
 //! - [`wrapped`]: the generic layer of the controller classes (`WrappedLaw`, `law_class!`);
 //! - [`controllers`]: `ElasticDrives` and the controller classes (flex-ctrl);
-//! - [`sim`]: `simulate`, `scenarios`, `read_mcap` (flex-sim).
+//! - [`plants`]: `ElasticPlant`, `NonlinearPlant`, `AntagonisticPlant`,
+//!   `VariableStiffnessPlant` (flex-sim);
+//! - [`sim`]: `simulate`, `McapOptions`, `scenarios`, `read_mcap` (flex-sim).
 #![allow(missing_docs)]
 
 use pyo3::prelude::*;
@@ -19,6 +22,8 @@ mod controllers;
 mod convert;
 mod dynamics;
 mod errors;
+mod plants;
+mod reference;
 mod sim;
 mod transmissions;
 mod wrapped;
@@ -30,7 +35,9 @@ fn _flexjoint(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     dynamics::register(m)?;
     transmissions::register(m)?;
+    reference::register(m)?;
     controllers::register(m)?;
+    plants::register(m)?;
     sim::register(m)?;
     Ok(())
 }

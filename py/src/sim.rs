@@ -13,8 +13,8 @@ use flex_sim::rk4::ControlMode;
 use flex_sim::scenarios as scenario;
 use flex_sim::scenarios::{RunOptions, SCENARIOS, Summary};
 use flex_sim::{
-    Channel, ChannelLog, Field, McapLog, McapOptions, McapSink, MemorySink, Meta, SimError, Sink,
-    TeeSink,
+    Channel, ChannelLog, Field, McapCompression, McapLog, McapOptions, McapSink, MemorySink, Meta,
+    SimError, Sink, TeeSink,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -123,7 +123,134 @@ struct Outcome {
     interrupt: Option<PyErr>,
 }
 
-fn run_scenario(name: &str, options: &RunOptions, mcap: Option<&std::path::Path>) -> Outcome {
+/// The options of the MCAP writer of `simulate(..., mcap=path)` (flex-sim `McapOptions`).
+#[pyclass(frozen, module = "flexjoint", name = "McapOptions")]
+pub struct PyMcapOptions {
+    inner: McapOptions,
+}
+
+fn compression_name(c: McapCompression) -> &'static str {
+    match c {
+        McapCompression::None => "none",
+        McapCompression::Zstd => "zstd",
+        McapCompression::Lz4 => "lz4",
+    }
+}
+
+#[pymethods]
+impl PyMcapOptions {
+    /// `chunk_size`: target uncompressed chunk size in bytes (> 0); `flush_interval`: flush
+    /// (close the chunk, flush the file) when this many seconds of wall time passed since
+    /// the last flush (None: no time-based flush); `flush_every`: flush after this many
+    /// records (None: never); `compression`: "zstd", "lz4" or "none"; `joint_states`:
+    /// publish /joint_states with every /robot record; `sync_on_finish`: fsync the file at
+    /// the end. Defaults are those of flex-sim.
+    #[new]
+    #[pyo3(signature = (
+        *, chunk_size = 32768, flush_interval = Some(0.1), flush_every = None,
+        compression = "zstd", joint_states = true, sync_on_finish = true
+    ))]
+    fn new(
+        chunk_size: u64,
+        flush_interval: Option<f64>,
+        flush_every: Option<u64>,
+        compression: &str,
+        joint_states: bool,
+        sync_on_finish: bool,
+    ) -> PyResult<Self> {
+        if chunk_size == 0 {
+            return Err(PyValueError::new_err("chunk_size: must be > 0"));
+        }
+        let flush_interval = match flush_interval {
+            None => None,
+            Some(s) => Some(Duration::try_from_secs_f64(s).map_err(|_| {
+                PyValueError::new_err(format!(
+                    "flush_interval: expected a finite number of seconds >= 0 or None, got {s}"
+                ))
+            })?),
+        };
+        if flush_every == Some(0) {
+            return Err(PyValueError::new_err("flush_every: must be >= 1 or None"));
+        }
+        let compression = match compression {
+            "zstd" => McapCompression::Zstd,
+            "lz4" => McapCompression::Lz4,
+            "none" => McapCompression::None,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "compression: expected 'zstd', 'lz4' or 'none', got {other:?}"
+                )));
+            }
+        };
+        Ok(Self {
+            inner: McapOptions {
+                chunk_size,
+                flush_interval,
+                flush_every,
+                compression,
+                joint_states,
+                sync_on_finish,
+            },
+        })
+    }
+
+    /// Target uncompressed chunk size in bytes.
+    #[getter]
+    fn chunk_size(&self) -> u64 {
+        self.inner.chunk_size
+    }
+
+    /// Time-based flush interval in seconds (None: off).
+    #[getter]
+    fn flush_interval(&self) -> Option<f64> {
+        self.inner.flush_interval.map(|d| d.as_secs_f64())
+    }
+
+    /// Flush after this many records (None: off).
+    #[getter]
+    fn flush_every(&self) -> Option<u64> {
+        self.inner.flush_every
+    }
+
+    /// Chunk compression: "zstd", "lz4" or "none".
+    #[getter]
+    fn compression(&self) -> &'static str {
+        compression_name(self.inner.compression)
+    }
+
+    /// Whether /joint_states is published.
+    #[getter]
+    fn joint_states(&self) -> bool {
+        self.inner.joint_states
+    }
+
+    /// Whether the file is fsynced at the end.
+    #[getter]
+    fn sync_on_finish(&self) -> bool {
+        self.inner.sync_on_finish
+    }
+
+    fn __repr__(&self) -> String {
+        let o = &self.inner;
+        let opt = |v: Option<String>| v.unwrap_or_else(|| "None".to_string());
+        format!(
+            "McapOptions(chunk_size={}, flush_interval={}, flush_every={}, compression='{}', \
+             joint_states={}, sync_on_finish={})",
+            o.chunk_size,
+            opt(o.flush_interval.map(|d| d.as_secs_f64().to_string())),
+            opt(o.flush_every.map(|n| n.to_string())),
+            compression_name(o.compression),
+            if o.joint_states { "True" } else { "False" },
+            if o.sync_on_finish { "True" } else { "False" },
+        )
+    }
+}
+
+fn run_scenario(
+    name: &str,
+    options: &RunOptions,
+    mcap: Option<(&std::path::Path, McapOptions)>,
+) -> Outcome {
     let mut interrupt: Option<PyErr> = None;
     let mut last_check = Instant::now();
     let mut progress = |t: f64, _t_end: f64| -> flex_sim::Result<()> {
@@ -142,7 +269,7 @@ fn run_scenario(name: &str, options: &RunOptions, mcap: Option<&std::path::Path>
             let run = scenario::run(name, options, &mut memory, &mut progress);
             (run, memory.finish())
         }
-        Some(path) => match McapSink::create(path, McapOptions::default()) {
+        Some((path, mcap_options)) => match McapSink::create(path, mcap_options) {
             Err(e) => (Err(e), Ok(())),
             Ok(file) => {
                 let mut tee = TeeSink::new(&mut memory, file);
@@ -162,7 +289,7 @@ fn run_scenario(name: &str, options: &RunOptions, mcap: Option<&std::path::Path>
 
 /// Run scenario `name` and return its logs as NumPy arrays (see the stubs for the keys).
 #[pyfunction]
-#[pyo3(signature = (name, duration = None, dt = None, mode = None, control_period = None, mcap = None, log_period = None))]
+#[pyo3(signature = (name, duration = None, dt = None, mode = None, control_period = None, mcap = None, log_period = None, mcap_options = None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -173,8 +300,17 @@ fn simulate<'py>(
     control_period: Option<f64>,
     mcap: Option<PathBuf>,
     log_period: Option<f64>,
+    mcap_options: Option<&Bound<'py, PyMcapOptions>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mode = control_mode(name, mode, control_period)?;
+    let mcap_options = match (&mcap, mcap_options) {
+        (None, Some(_)) => {
+            return Err(PyValueError::new_err(
+                "mcap_options: only applies with mcap=path",
+            ));
+        }
+        (_, o) => o.map_or_else(McapOptions::default, |o| o.get().inner.clone()),
+    };
     let options = RunOptions {
         duration,
         dt,
@@ -182,7 +318,10 @@ fn simulate<'py>(
         log_period,
     };
     let name_owned = name.to_string();
-    let outcome = py.detach(move || run_scenario(&name_owned, &options, mcap.as_deref()));
+    let outcome = py.detach(move || {
+        let mcap = mcap.as_deref().map(|path| (path, mcap_options));
+        run_scenario(&name_owned, &options, mcap)
+    });
     let summary = match outcome.run {
         Ok(summary) => summary,
         Err(e) => {
@@ -256,6 +395,7 @@ fn read_mcap(py: Python<'_>, path: PathBuf, lenient: bool) -> PyResult<Bound<'_,
 
 /// Add the simulator functions to the module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyMcapOptions>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_info, m)?)?;

@@ -22,8 +22,8 @@
 //!             self.step_array(py, |c| c.compute(&s.elastic()))
 //!         }
 //!     }
-//!     vectors {
-//!         /// The getter doc.
+//!     results {
+//!         /// The getter doc (None before the first call).
 //!         gravity_torque,
 //!     }
 //! }
@@ -36,24 +36,32 @@
 //! - `laws { fn name(&self, py, a, b, …) -> Ret { body } … }`: methods whose arguments are all
 //!   array-likes (`&Bound<'py, PyAny>`), returning `PyResult<Ret<'py>>` (`Ret` an alias of
 //!   [`crate::convert`]: `Array`, `Pair`, `Triple`, `Matrix`, `Tuple`);
-//! - `vectors { name, … }`: getters copying the law's `name()` vector into a new array;
+//! - `vectors { name, … }`: getters copying the law's `name()` vector into a new array (for
+//!   what the law holds from its construction on, e.g. a motor reference);
 //! - `values { name: Type, … }`: getters returning the law's `name()` (owned);
+//! - `results { name, … }`, `result_values { name: Type, … }`: the same for what a call
+//!   produces (the result of "the last call"): `None` until a call through
+//!   [`LawCalls::step`] or [`LawCalls::step_array`] has succeeded;
 //! - `actions { name, … }`: methods calling the law's `name()` (no result);
 //! - `nv { /// doc }`: another doc of the getter `nv`;
 //! - `repr { field, … }`: more fields of the struct shown by `__repr__` after `nv`.
 //!
 //! Each doc comment becomes the Python docstring. The GIL is released as
-//! [`LawCalls::call`] says. Every class implements [`WrappedLaw`], so Rust code can reach the
+//! [`LawCalls::call`] says. [`LawCalls::step`] (the control steps) marks the class as
+//! computed after a success; [`LawCalls::call`] (set-point changes, queries such as a
+//! decoupling matrix that leave the last results unset) does not. Every class implements [`WrappedLaw`], so Rust code can reach the
 //! law of any controller object generically (e.g. `lock(obj.law()).clone()` to run a copy of
 //! it in a Rust simulation loop).
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, MutexGuard, PoisonError};
 
 use flex_ctrl::{AntagonisticState, CtrlError, ElasticState, Reference};
 use nalgebra::DVector;
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::convert::{Array, array1, vector};
+use crate::convert::{Array, array1, matrix, scalar_or_vector, vector};
 use crate::dynamics::detach_if_large;
 use crate::errors::OrRaise;
 
@@ -75,6 +83,14 @@ pub(crate) trait WrappedLaw {
 
     /// Motors per joint (θ and θ̇ have `motors`·n entries).
     fn motors(&self) -> usize;
+
+    /// Set once a control step succeeded (the results of "the last call" exist).
+    fn computed(&self) -> &AtomicBool;
+
+    /// Whether a control step has succeeded.
+    fn has_result(&self) -> bool {
+        self.computed().load(Ordering::Acquire)
+    }
 }
 
 /// Lock a controller; a poisoned lock (a panic elsewhere, which flex-ctrl never does) is
@@ -141,12 +157,53 @@ impl StateIn {
 /// A reference sample q_d … q_d⁽⁴⁾ converted from Python.
 pub(crate) struct ReferenceIn([Vec<f64>; 5]);
 
+/// The names of the five reference arguments.
+const REFERENCE_NAMES: [&str; 5] = ["q_d", "dq_d", "ddq_d", "d3q_d", "d4q_d"];
+
 impl ReferenceIn {
+    /// The reference given either as one `(5, n)` sample in `q_d` (e.g. `Reference.sample(t)`,
+    /// rows q_d … q_d⁽⁴⁾; then `rest` must be all `None`) or as five `(n,)` arrays (`q_d`
+    /// and all four of `rest`). Anything else is a `ValueError` naming the arguments.
+    pub(crate) fn from_args(
+        q_d: &Bound<'_, PyAny>,
+        rest: [Option<&Bound<'_, PyAny>>; 4],
+        n: usize,
+    ) -> PyResult<Self> {
+        let missing: Vec<&str> = rest
+            .iter()
+            .zip(REFERENCE_NAMES.iter().skip(1))
+            .filter_map(|(obj, what)| obj.is_none().then_some(*what))
+            .collect();
+        if missing.len() == rest.len() {
+            let rows = matrix(q_d, "q_d", 5, n).map_err(|e| {
+                PyValueError::new_err(format!(
+                    "{} (a reference sample such as Reference.sample(t); or give q_d, dq_d, \
+                     ddq_d, d3q_d, d4q_d as five ({n},) arrays)",
+                    e.value(q_d.py())
+                ))
+            })?;
+            let mut out: [Vec<f64>; 5] = Default::default();
+            for (slot, row) in out.iter_mut().zip(rows.chunks_exact(n.max(1))) {
+                *slot = row.to_vec();
+            }
+            return Ok(Self(out));
+        }
+        if let [dq_d, ddq_d, d3q_d, d4q_d] = rest
+            && let (Some(dq_d), Some(ddq_d), Some(d3q_d), Some(d4q_d)) = (dq_d, ddq_d, d3q_d, d4q_d)
+        {
+            return Self::new([q_d, dq_d, ddq_d, d3q_d, d4q_d], n);
+        }
+        Err(PyValueError::new_err(format!(
+            "{}: missing (give either q_d = Reference.sample(t) of shape (5, {n}) alone, or all \
+             five of q_d, dq_d, ddq_d, d3q_d, d4q_d of shape ({n},))",
+            missing.join(", ")
+        )))
+    }
+
     /// Convert `[q_d, dq_d, ddq_d, d3q_d, d4q_d]` (errors name the argument).
     pub(crate) fn new(args: [&Bound<'_, PyAny>; 5], n: usize) -> PyResult<Self> {
-        const NAMES: [&str; 5] = ["q_d", "dq_d", "ddq_d", "d3q_d", "d4q_d"];
         let mut out: [Vec<f64>; 5] = Default::default();
-        for ((slot, obj), what) in out.iter_mut().zip(args).zip(NAMES) {
+        for ((slot, obj), what) in out.iter_mut().zip(args).zip(REFERENCE_NAMES) {
             *slot = vector(obj, what, n)?;
         }
         Ok(Self(out))
@@ -187,13 +244,16 @@ pub(crate) trait LawCalls: WrappedLaw {
         detach_if_large(py, work, || f(&mut lock(law))).or_raise(py)
     }
 
-    /// [`call`](Self::call) with the work of one control step ([`step_work`]).
+    /// A control step: [`call`](Self::call) with the work of one step ([`step_work`]);
+    /// after a success the results of "the last call" exist ([`WrappedLaw::has_result`]).
     fn step<R, F>(&self, py: Python<'_>, f: F) -> PyResult<R>
     where
         R: Send,
         F: FnOnce(&mut Self::Law) -> Result<R, CtrlError> + Send,
     {
-        self.call(py, step_work(self.nv()), f)
+        let out = self.call(py, step_work(self.nv()), f)?;
+        self.computed().store(true, Ordering::Release);
+        Ok(out)
     }
 
     /// A control step whose result is one vector, returned as a new `(n,)` array.
@@ -210,9 +270,14 @@ pub(crate) trait LawCalls: WrappedLaw {
         StateIn::new(args, self.nv(), self.motors())
     }
 
-    /// The reference sample `[q_d, dq_d, ddq_d, d3q_d, d4q_d]`.
-    fn reference(&self, args: [&Bound<'_, PyAny>; 5]) -> PyResult<ReferenceIn> {
-        ReferenceIn::new(args, self.nv())
+    /// The reference as one `(5, n)` sample in `q_d` or as five arrays
+    /// ([`ReferenceIn::from_args`]).
+    fn reference_args(
+        &self,
+        q_d: &Bound<'_, PyAny>,
+        rest: [Option<&Bound<'_, PyAny>>; 4],
+    ) -> PyResult<ReferenceIn> {
+        ReferenceIn::from_args(q_d, rest, self.nv())
     }
 
     /// A per-joint argument (n entries) named `what` in errors.
@@ -220,9 +285,10 @@ pub(crate) trait LawCalls: WrappedLaw {
         vector(obj, what, self.nv())
     }
 
-    /// A per-motor argument (`motors`·n entries, e.g. tau0) named `what` in errors.
+    /// A per-motor argument (`motors`·n entries, e.g. tau0) named `what` in errors; a scalar
+    /// is the same value on every entry.
     fn motor_vector(&self, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
-        vector(obj, what, self.motors() * self.nv())
+        scalar_or_vector(obj, what, self.motors() * self.nv())
     }
 }
 
@@ -295,6 +361,36 @@ macro_rules! law_class {
             }
         )*] $nv $repr $($rest)*);
     };
+    // `results { name, ... }`: the law's `name()` vector as a new array, None before a step.
+    (@munch $head:tt [$($acc:tt)*] $nv:tt $repr:tt results {
+        $($(#$doc:tt)* $g:ident),* $(,)?
+    } $($rest:tt)*) => {
+        $crate::wrapped::law_class!(@munch $head [$($acc)* $(
+            $(#$doc)*
+            #[getter]
+            fn $g<'py>(
+                &self,
+                py: ::pyo3::Python<'py>,
+            ) -> ::std::option::Option<$crate::convert::Array<'py>> {
+                $crate::wrapped::WrappedLaw::has_result(self).then(|| {
+                    $crate::convert::array1(py, $crate::wrapped::lock(&self.law).$g().as_slice())
+                })
+            }
+        )*] $nv $repr $($rest)*);
+    };
+    // `result_values { name: Type, ... }`: the law's `name()`, owned, None before a step.
+    (@munch $head:tt [$($acc:tt)*] $nv:tt $repr:tt result_values {
+        $($(#$doc:tt)* $g:ident: $ty:ty),* $(,)?
+    } $($rest:tt)*) => {
+        $crate::wrapped::law_class!(@munch $head [$($acc)* $(
+            $(#$doc)*
+            #[getter]
+            fn $g(&self) -> ::std::option::Option<$ty> {
+                $crate::wrapped::WrappedLaw::has_result(self)
+                    .then(|| $crate::wrapped::lock(&self.law).$g().to_owned())
+            }
+        )*] $nv $repr $($rest)*);
+    };
     // `actions { name, ... }`: call the law's `name()`.
     (@munch $head:tt [$($acc:tt)*] $nv:tt $repr:tt actions {
         $($(#$doc:tt)* $a:ident),* $(,)?
@@ -324,6 +420,7 @@ macro_rules! law_class {
             nv: usize,
             motors: usize,
             law: ::std::sync::Mutex<$law>,
+            computed: ::std::sync::atomic::AtomicBool,
         }
 
         impl $crate::wrapped::WrappedLaw for $py_ty {
@@ -334,6 +431,7 @@ macro_rules! law_class {
                     nv,
                     motors,
                     law: ::std::sync::Mutex::new(law),
+                    computed: ::std::sync::atomic::AtomicBool::new(false),
                 }
             }
 
@@ -347,6 +445,10 @@ macro_rules! law_class {
 
             fn motors(&self) -> usize {
                 self.motors
+            }
+
+            fn computed(&self) -> &::std::sync::atomic::AtomicBool {
+                &self.computed
             }
         }
 

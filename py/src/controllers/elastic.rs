@@ -23,7 +23,7 @@ controller_class! {
     PyGravityCancellation("GravityCancellation", GravityCancellation);
     new(model, drives) = GravityCancellation::new;
     laws {
-        /// tau = tau_g + tau0 (12) at the measured state.
+        /// tau = tau_g + tau0 (12) at the measured state (tau0 a scalar or (nv,)).
         fn compute(&self, py, q, theta, dq, dtheta, tau0) -> Array {
             let s = self.state([q, theta, dq, dtheta])?;
             let tau0 = self.motor_vector(tau0, "tau0")?;
@@ -35,6 +35,14 @@ controller_class! {
             let s = self.state([q, theta, dq, dtheta])?;
             self.step_array(py, |c| c.gravity_torque(&s.elastic()))
         }
+    }
+    results {
+        /// The link acceleration q'' of (1) at the state of the last call.
+        link_acceleration,
+        /// The gravity vector g(q) of the last call.
+        gravity,
+        /// Its rate g' = dg/dq q' of the last call.
+        gravity_rate,
     }
 }
 
@@ -62,7 +70,7 @@ controller_class! {
             self.call(py, 0, |c| c.set_target(&q_d))
         }
     }
-    vectors {
+    results {
         /// The PD part tau0 of the last call.
         pd_torque,
         /// The gravity-cancelling part tau_g of the last call.
@@ -89,7 +97,7 @@ macro_rules! motor_pd_class {
                 /// Change the set-point q_d (recomputes theta_d and g(q_d)).
                 fn set_target(&self, py: Python<'_>, q_d: &Bound<'_, PyAny>) -> PyResult<()> {
                     let q_d = self.joint_vector(q_d, "q_d")?;
-                    self.step(py, |c| c.set_target(&q_d))
+                    self.call(py, $crate::wrapped::step_work(self.nv), |c| c.set_target(&q_d))
                 }
             }
             vectors {
@@ -129,13 +137,13 @@ motor_pd_class! {
             };
             PdQuasiStatic::with_options(m, drives, gains, q_d, options)
         };
-    values {
+    result_values {
         /// Newton iterations of the last call.
         iterations: usize,
         /// Final residual |g(qbar) + K (qbar - theta)|_inf of the last call.
         residual: f64,
     }
-    vectors {
+    results {
         /// qbar(theta) of the last call.
         quasi_static_position,
     }
@@ -184,14 +192,30 @@ controller_class! {
     /// Feedback linearization of the elastic-joint robot (relative degree 4).
     PyFeedbackLinearization("FeedbackLinearization", FeedbackLinearization);
     new(model, drives, lam = None, gains = None) = FeedbackLinearization::new;
-    laws {
-        /// The tracking torque for the reference sample (q_d ... d4q_d).
-        fn compute(&self, py, q, theta, dq, dtheta, q_d, dq_d, ddq_d, d3q_d, d4q_d) -> Array {
+    methods {
+        /// The tracking torque for the reference sample: q_d = Reference.sample(t) of shape
+        /// (5, nv) alone, or the five arrays q_d ... d4q_d of shape (nv,).
+        #[pyo3(signature = (q, theta, dq, dtheta, q_d, dq_d = None, ddq_d = None, d3q_d = None, d4q_d = None))]
+        #[allow(clippy::too_many_arguments)]
+        fn compute<'py>(
+            &self,
+            py: Python<'py>,
+            q: &Bound<'py, PyAny>,
+            theta: &Bound<'py, PyAny>,
+            dq: &Bound<'py, PyAny>,
+            dtheta: &Bound<'py, PyAny>,
+            q_d: &Bound<'py, PyAny>,
+            dq_d: Option<&Bound<'py, PyAny>>,
+            ddq_d: Option<&Bound<'py, PyAny>>,
+            d3q_d: Option<&Bound<'py, PyAny>>,
+            d4q_d: Option<&Bound<'py, PyAny>>,
+        ) -> PyResult<Array<'py>> {
             let s = self.state([q, theta, dq, dtheta])?;
-            let r = self.reference([q_d, dq_d, ddq_d, d3q_d, d4q_d])?;
+            let r = self.reference_args(q_d, [dq_d, ddq_d, d3q_d, d4q_d])?;
             self.step_array(py, |c| c.compute(&s.elastic(), &r.view()))
         }
-
+    }
+    laws {
         /// The inner linearizing torque making q'''' = v (no outer loop).
         fn compute_with_input(&self, py, q, theta, dq, dtheta, v) -> Array {
             let s = self.state([q, theta, dq, dtheta])?;
@@ -199,7 +223,7 @@ controller_class! {
             self.step_array(py, |c| c.compute_with_input(&s.elastic(), &v))
         }
     }
-    vectors {
+    results {
         /// q'' computed from the state by the last call.
         link_acceleration,
         /// q''' computed from the state by the last call.
@@ -213,10 +237,20 @@ controller_class! {
     /// Nominal motor trajectory (tau_d, theta_d, dtheta_d) along q_d(t).
     PyFeedforward("Feedforward", Feedforward);
     new(model, drives) = Feedforward::new;
-    laws {
-        /// (tau_d, theta_d, dtheta_d) at one reference sample.
-        fn compute(&self, py, q_d, dq_d, ddq_d, d3q_d, d4q_d) -> Triple {
-            let r = self.reference([q_d, dq_d, ddq_d, d3q_d, d4q_d])?;
+    methods {
+        /// (tau_d, theta_d, dtheta_d) at one reference sample: q_d = Reference.sample(t) of
+        /// shape (5, nv) alone, or the five arrays q_d ... d4q_d of shape (nv,).
+        #[pyo3(signature = (q_d, dq_d = None, ddq_d = None, d3q_d = None, d4q_d = None))]
+        fn compute<'py>(
+            &self,
+            py: Python<'py>,
+            q_d: &Bound<'py, PyAny>,
+            dq_d: Option<&Bound<'py, PyAny>>,
+            ddq_d: Option<&Bound<'py, PyAny>>,
+            d3q_d: Option<&Bound<'py, PyAny>>,
+            d4q_d: Option<&Bound<'py, PyAny>>,
+        ) -> PyResult<Triple<'py>> {
+            let r = self.reference_args(q_d, [dq_d, ddq_d, d3q_d, d4q_d])?;
             let (tau, theta, dtheta) = self.step(py, |c| {
                 let o = c.compute(&r.view())?;
                 Ok((copy(o.tau), copy(o.theta), copy(o.dtheta)))
@@ -230,11 +264,26 @@ controller_class! {
     /// Feedforward plus motor PD on the trajectory errors.
     PyLinearTracking("LinearTracking", LinearTracking);
     new(model, drives, kp, kd) = LinearTracking::new;
-    laws {
-        /// tau = tau_d + KP (theta_d - theta) + KD (dtheta_d - dtheta).
-        fn compute(&self, py, q, theta, dq, dtheta, q_d, dq_d, ddq_d, d3q_d, d4q_d) -> Array {
+    methods {
+        /// tau = tau_d + KP (theta_d - theta) + KD (dtheta_d - dtheta) for the reference
+        /// sample: q_d = Reference.sample(t) of shape (5, nv) alone, or the five arrays.
+        #[pyo3(signature = (q, theta, dq, dtheta, q_d, dq_d = None, ddq_d = None, d3q_d = None, d4q_d = None))]
+        #[allow(clippy::too_many_arguments)]
+        fn compute<'py>(
+            &self,
+            py: Python<'py>,
+            q: &Bound<'py, PyAny>,
+            theta: &Bound<'py, PyAny>,
+            dq: &Bound<'py, PyAny>,
+            dtheta: &Bound<'py, PyAny>,
+            q_d: &Bound<'py, PyAny>,
+            dq_d: Option<&Bound<'py, PyAny>>,
+            ddq_d: Option<&Bound<'py, PyAny>>,
+            d3q_d: Option<&Bound<'py, PyAny>>,
+            d4q_d: Option<&Bound<'py, PyAny>>,
+        ) -> PyResult<Array<'py>> {
             let s = self.state([q, theta, dq, dtheta])?;
-            let r = self.reference([q_d, dq_d, ddq_d, d3q_d, d4q_d])?;
+            let r = self.reference_args(q_d, [dq_d, ddq_d, d3q_d, d4q_d])?;
             self.step_array(py, |c| c.compute(&s.elastic(), &r.view()))
         }
     }

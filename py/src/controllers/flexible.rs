@@ -21,14 +21,15 @@ controller_class! {
     PyNonlinearCancellation("NonlinearCancellation", NonlinearCancellation);
     new(model, transmission, b, d_q = None, d_theta = None) = NonlinearCancellation::new;
     laws {
-        /// The motor torque tau = tau_g + alpha_g tau0 of (26) at the measured state.
+        /// The motor torque tau = tau_g + alpha_g tau0 of (26) at the measured state (tau0 a
+        /// scalar or (nv,)).
         fn compute(&self, py, q, theta, dq, dtheta, tau0) -> Array {
             let s = self.state([q, theta, dq, dtheta])?;
             let tau0 = self.motor_vector(tau0, "tau0")?;
             self.step_array(py, |c| c.compute(&s.elastic(), &tau0))
         }
     }
-    vectors {
+    results {
         /// The target deformation phi0 of (28) of the last call.
         phi0,
         /// Its rate dphi0 of (30) of the last call.
@@ -52,14 +53,15 @@ controller_class! {
         /// Number of joints n (the motor vectors have 2n entries).
     }
     laws {
-        /// The motor torques (tau1, tau2) of (39), shape (2n,), first motors then second motors.
+        /// The motor torques (tau1, tau2) of (39), shape (2n,), first motors then second motors
+        /// (tau0 a scalar or (2n,)).
         fn compute(&self, py, q, theta, dq, dtheta, tau0) -> Array {
             let s = self.state([q, theta, dq, dtheta])?;
             let tau0 = self.motor_vector(tau0, "tau0")?;
             self.step_array(py, |c| c.compute(&s.antagonistic(), &tau0))
         }
     }
-    vectors {
+    results {
         /// The target deformations (phi10, phi20) of (40) of the last call, shape (2n,).
         phi0,
         /// Their rates of the last call, shape (2n,).
@@ -67,7 +69,7 @@ controller_class! {
         /// The device stiffness sigma_t = sigma(phi1) + sigma(phi2) per joint, shape (n,).
         device_stiffness,
     }
-    values {
+    result_values {
         /// Newton iterations per joint at the last call.
         iterations: Vec<usize>,
         /// Residual of (40) per joint at the last call.
@@ -146,11 +148,14 @@ law_class! {
     vectors {
         /// The gravity shares beta (m*n, motor-major): theta - theta0 = beta g(q).
         shares,
+    }
+    results {
         /// The gravity part tau_g of the last call (m*n).
         gravity_torque,
     }
     laws {
-        /// The motor torques tau = tau0 + tau_g of (54) (m*n, motor-major).
+        /// The motor torques tau = tau0 + tau_g of (54) (m*n, motor-major; tau0 a scalar or
+        /// (m*n,)).
         fn compute(&self, py, q, theta, dq, dtheta, tau0) -> Array {
             let s = self.state([q, theta, dq, dtheta])?;
             let tau0 = self.motor_vector(tau0, "tau0")?;

@@ -27,7 +27,7 @@ use crate::transmissions::per_joint_transmissions;
 use crate::wrapped::WrappedLaw;
 
 /// A copy of the Rust model (a law owns its model).
-fn model_of(model: &Bound<'_, PyModel>) -> flex_dyn::Model {
+pub(crate) fn model_of(model: &Bound<'_, PyModel>) -> flex_dyn::Model {
     (**model.get().model()).clone()
 }
 
@@ -71,7 +71,7 @@ fn optional_param(obj: Option<&Bound<'_, PyAny>>, what: &str, n: usize) -> PyRes
 
 /// The drive parameters `b` (`motors`·n entries), `d_q` (n) and `d_theta` (`motors`·n) of the
 /// laws with `motors` motors per joint; the damping defaults to 0.
-fn drive_params(
+pub(crate) fn drive_params(
     b: &Bound<'_, PyAny>,
     [d_q, d_theta]: [Option<&Bound<'_, PyAny>>; 2],
     n: usize,
@@ -246,15 +246,18 @@ macro_rules! controller_class {
     };
 }
 
+mod devices;
 mod drives;
 mod elastic;
 mod flexible;
 mod variable_stiffness;
 
+use devices::*;
 pub(crate) use drives::PyElasticDrives;
 use elastic::*;
 use flexible::*;
 use variable_stiffness::*;
+pub(crate) use variable_stiffness::{Stiffness, stiffness_model};
 
 /// Add the controller classes to the module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -273,5 +276,10 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyAntagonisticConstantCancellation>()?;
     m.add_class::<PyVariableStiffnessFl>()?;
     m.add_class::<PyVsFeedforward>()?;
+    m.add_class::<PyDynamicExtension>()?;
+    m.add_class::<PyPalliExponential>()?;
+    m.add_class::<PyMiglioreQuadratic>()?;
+    m.add_class::<PyVsaCubicPolynomial>()?;
+    m.add_class::<PyAntagonisticFl>()?;
     Ok(())
 }

@@ -4,13 +4,16 @@ use flex_ctrl::{
     ConstantGain, DirectStiffness, JointSample, StiffnessDynamics, VariableStiffnessFl, VsCommand,
     VsFeedforward, VsGains, VsReference, VsState,
 };
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
-use crate::convert::{Matrix, Pair, Tuple, array1, array2, row_major, scalar_or_vector, vector};
+use crate::convert::{
+    Matrix, Pair, Tuple, array1, array2, matrix_any, row_major, scalar_or_vector, vector,
+};
 use crate::dynamics::PyModel;
 use crate::errors::OrRaise;
-use crate::wrapped::{LawCalls, ReferenceIn, StateIn, copy, law_class, lock};
+use crate::wrapped::{LawCalls, ReferenceIn, StateIn, copy, law_class, lock, step_work};
 
 use super::*;
 
@@ -52,14 +55,25 @@ fn vs_model(
     let m = model_of(model);
     let n = m.nv();
     let b = scalar_or_vector(motor_inertia, "motor_inertia", n)?;
-    let stiffness = match gamma {
-        None => Stiffness::Direct(DirectStiffness),
-        Some(g) => {
-            let g = scalar_or_vector(g, "gamma", n)?;
-            ConstantGain::new(&g).map(Stiffness::Gain).or_raise(py)?
-        }
-    };
+    let stiffness = stiffness_model(py, gamma, n, "gamma")?;
     Ok((m, b, stiffness))
+}
+
+/// The stiffness model: 1 (`DirectStiffness`) without `gamma`, 2 (`ConstantGain`) with the
+/// gain `gamma` (a scalar or (n,), named `what` in errors).
+pub(crate) fn stiffness_model(
+    py: Python<'_>,
+    gamma: Option<&Bound<'_, PyAny>>,
+    n: usize,
+    what: &str,
+) -> PyResult<Stiffness> {
+    match gamma {
+        None => Ok(Stiffness::Direct(DirectStiffness)),
+        Some(g) => {
+            let g = scalar_or_vector(g, what, n)?;
+            ConstantGain::new(&g).map(Stiffness::Gain).or_raise(py)
+        }
+    }
 }
 
 /// The extended state (q, theta, dq, dtheta, k, dk) converted from Python.
@@ -92,25 +106,63 @@ impl VsStateIn {
 }
 
 /// A reference (q_d ... d4q_d, k_d, dk_d, ddk_d) converted from Python.
-struct VsReferenceIn {
+pub(super) struct VsReferenceIn {
     link: ReferenceIn,
     k: [Vec<f64>; 3],
 }
 
 impl VsReferenceIn {
-    fn new(args: [&Bound<'_, PyAny>; 8], n: usize) -> PyResult<Self> {
-        let [q_d, dq_d, ddq_d, d3q_d, d4q_d, k_d, dk_d, ddk_d] = args;
-        Ok(Self {
-            link: ReferenceIn::new([q_d, dq_d, ddq_d, d3q_d, d4q_d], n)?,
-            k: [
+    /// The reference with the link part as in [`ReferenceIn::from_args`] and the stiffness
+    /// part either as one sample in `k_d` (shape (3, n) or (5, n), e.g.
+    /// `Reference.sample(t)`: rows k_d, dk_d, ddk_d first; then `dk_d`, `ddk_d` absent) or
+    /// as three (n,) arrays.
+    pub(super) fn from_args(
+        q_d: &Bound<'_, PyAny>,
+        link: [Option<&Bound<'_, PyAny>>; 4],
+        k_d: Option<&Bound<'_, PyAny>>,
+        [dk_d, ddk_d]: [Option<&Bound<'_, PyAny>>; 2],
+        n: usize,
+    ) -> PyResult<Self> {
+        let link = ReferenceIn::from_args(q_d, link, n)?;
+        let Some(k_d) = k_d else {
+            return Err(PyValueError::new_err(
+                "k_d: missing (the stiffness reference: k_d = Reference.sample(t) alone, or \
+                 k_d, dk_d, ddk_d)",
+            ));
+        };
+        let k = match (dk_d, ddk_d) {
+            (Some(dk_d), Some(ddk_d)) => [
                 vector(k_d, "k_d", n)?,
                 vector(dk_d, "dk_d", n)?,
                 vector(ddk_d, "ddk_d", n)?,
             ],
-        })
+            (None, None) => {
+                let (rows, cols, data) = matrix_any(k_d, "k_d")?;
+                if !(rows == 3 || rows == 5) || cols != n {
+                    return Err(PyValueError::new_err(format!(
+                        "k_d: expected shape (3, {n}) or (5, {n}) (a stiffness reference \
+                         sample such as Reference.sample(t)), got ({rows}, {cols}); or give \
+                         k_d, dk_d, ddk_d as three ({n},) arrays"
+                    )));
+                }
+                let mut k: [Vec<f64>; 3] = Default::default();
+                for (slot, row) in k.iter_mut().zip(data.chunks_exact(n.max(1))) {
+                    *slot = row.to_vec();
+                }
+                k
+            }
+            (None, Some(_)) | (Some(_), None) => {
+                let what = if dk_d.is_none() { "dk_d" } else { "ddk_d" };
+                return Err(PyValueError::new_err(format!(
+                    "{what}: missing (give either k_d = Reference.sample(t) alone, or all three \
+                     of k_d, dk_d, ddk_d of shape ({n},))"
+                )));
+            }
+        };
+        Ok(Self { link, k })
     }
 
-    fn view(&self) -> VsReference<'_> {
+    pub(super) fn view(&self) -> VsReference<'_> {
         let [k, dk, ddk] = &self.k;
         VsReference {
             link: self.link.view(),
@@ -151,19 +203,41 @@ law_class! {
         fn dynamic_extension(&self) -> bool {
             lock(&self.law).stiffness_model().dynamic_extension()
         }
-    }
-    laws {
-        /// (tau, stiffness input) of the tracking law at the extended state for the reference.
-        fn compute(
-            &self, py, q, theta, dq, dtheta, k, dk,
-            q_d, dq_d, ddq_d, d3q_d, d4q_d, k_d, dk_d, ddk_d
-        ) -> Pair {
+
+        /// (tau, stiffness input) of the tracking law at the extended state for the reference:
+        /// q_d = Reference.sample(t) (5, nv) alone or q_d ... d4q_d; k_d = a stiffness
+        /// sample (3 or 5, nv) alone or k_d, dk_d, ddk_d.
+        #[pyo3(signature = (
+            q, theta, dq, dtheta, k, dk, q_d, dq_d = None, ddq_d = None, d3q_d = None,
+            d4q_d = None, k_d = None, dk_d = None, ddk_d = None
+        ))]
+        #[allow(clippy::too_many_arguments)]
+        fn compute<'py>(
+            &self,
+            py: Python<'py>,
+            q: &Bound<'py, PyAny>,
+            theta: &Bound<'py, PyAny>,
+            dq: &Bound<'py, PyAny>,
+            dtheta: &Bound<'py, PyAny>,
+            k: &Bound<'py, PyAny>,
+            dk: &Bound<'py, PyAny>,
+            q_d: &Bound<'py, PyAny>,
+            dq_d: Option<&Bound<'py, PyAny>>,
+            ddq_d: Option<&Bound<'py, PyAny>>,
+            d3q_d: Option<&Bound<'py, PyAny>>,
+            d4q_d: Option<&Bound<'py, PyAny>>,
+            k_d: Option<&Bound<'py, PyAny>>,
+            dk_d: Option<&Bound<'py, PyAny>>,
+            ddk_d: Option<&Bound<'py, PyAny>>,
+        ) -> PyResult<Pair<'py>> {
             let x = VsStateIn::new([q, theta, dq, dtheta, k, dk], self.nv)?;
-            let reference = [q_d, dq_d, ddq_d, d3q_d, d4q_d, k_d, dk_d, ddk_d];
-            let r = VsReferenceIn::new(reference, self.nv)?;
+            let link = [dq_d, ddq_d, d3q_d, d4q_d];
+            let r = VsReferenceIn::from_args(q_d, link, k_d, [dk_d, ddk_d], self.nv)?;
             let (tau, input) = self.step(py, |c| c.compute(&x.view(), &r.view()).map(command))?;
             Ok((array1(py, &tau), array1(py, &input)))
         }
+    }
+    laws {
 
         /// (tau, stiffness input) of the inner law making q'''' = v_q, k'' = v_k.
         fn compute_with_input(&self, py, q, theta, dq, dtheta, k, dk, v_q, v_k) -> Pair {
@@ -179,7 +253,8 @@ law_class! {
         /// The decoupling matrix Q (2n, 2n) at the extended state.
         fn decoupling_matrix(&self, py, q, theta, dq, dtheta, k, dk) -> Matrix {
             let x = VsStateIn::new([q, theta, dq, dtheta, k, dk], self.nv)?;
-            let qm = self.step(py, |c| c.decoupling_matrix(&x.view()).map(row_major))?;
+            let work = step_work(self.nv);
+            let qm = self.call(py, work, |c| c.decoupling_matrix(&x.view()).map(row_major))?;
             array2(py, 2 * self.nv, 2 * self.nv, qm)
         }
     }
@@ -201,12 +276,29 @@ law_class! {
             let law = VsFeedforward::new(&m, &b, stiffness).or_raise(py)?;
             Ok(Self::wrap(m.nv(), law))
         }
-    }
-    laws {
-        /// (tau_d, theta_d, dtheta_d, ddtheta_d, tau_k_d, stiffness_input_d) at one sample.
-        fn compute(&self, py, q_d, dq_d, ddq_d, d3q_d, d4q_d, k_d, dk_d, ddk_d) -> Tuple {
-            let reference = [q_d, dq_d, ddq_d, d3q_d, d4q_d, k_d, dk_d, ddk_d];
-            let r = VsReferenceIn::new(reference, self.nv)?;
+
+        /// (tau_d, theta_d, dtheta_d, ddtheta_d, tau_k_d, stiffness_input_d) at one sample
+        /// (q_d and k_d each a reference sample alone, or all the arrays, as in
+        /// VariableStiffnessFl.compute).
+        #[pyo3(signature = (
+            q_d, dq_d = None, ddq_d = None, d3q_d = None, d4q_d = None, k_d = None,
+            dk_d = None, ddk_d = None
+        ))]
+        #[allow(clippy::too_many_arguments)]
+        fn compute<'py>(
+            &self,
+            py: Python<'py>,
+            q_d: &Bound<'py, PyAny>,
+            dq_d: Option<&Bound<'py, PyAny>>,
+            ddq_d: Option<&Bound<'py, PyAny>>,
+            d3q_d: Option<&Bound<'py, PyAny>>,
+            d4q_d: Option<&Bound<'py, PyAny>>,
+            k_d: Option<&Bound<'py, PyAny>>,
+            dk_d: Option<&Bound<'py, PyAny>>,
+            ddk_d: Option<&Bound<'py, PyAny>>,
+        ) -> PyResult<Tuple<'py>> {
+            let link = [dq_d, ddq_d, d3q_d, d4q_d];
+            let r = VsReferenceIn::from_args(q_d, link, k_d, [dk_d, ddk_d], self.nv)?;
             let out = self.step(py, |c| {
                 let o = c.compute(&r.view())?;
                 Ok([
