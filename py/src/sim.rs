@@ -146,10 +146,14 @@ impl PyMcapOptions {
     /// publish /joint_states with every /robot record; `sync_on_finish`: fsync the file at
     /// the end. Defaults are those of flex-sim.
     #[new]
-    #[pyo3(signature = (
-        *, chunk_size = 32768, flush_interval = Some(0.1), flush_every = None,
-        compression = "zstd", joint_states = true, sync_on_finish = true
-    ))]
+    #[pyo3(
+        signature = (
+            *, chunk_size = 32768, flush_interval = Some(0.1), flush_every = None,
+            compression = "zstd", joint_states = true, sync_on_finish = true
+        ),
+        text_signature = "(*, chunk_size=32768, flush_interval=0.1, flush_every=None, \
+                          compression='zstd', joint_states=True, sync_on_finish=True)"
+    )]
     fn new(
         chunk_size: u64,
         flush_interval: Option<f64>,

@@ -29,6 +29,7 @@ __all__ = [
     "solve_deformation",
     "antagonistic_rates",
     "AntagonisticNewton",
+    "Reference",
     "ElasticDrives",
     "GravityCancellation",
     "CancellingPd",
@@ -44,6 +45,16 @@ __all__ = [
     "AntagonisticConstantCancellation",
     "VariableStiffnessFl",
     "VsFeedforward",
+    "PalliExponential",
+    "MiglioreQuadratic",
+    "VsaCubicPolynomial",
+    "AntagonisticFl",
+    "DynamicExtension",
+    "ElasticPlant",
+    "NonlinearPlant",
+    "AntagonisticPlant",
+    "VariableStiffnessPlant",
+    "McapOptions",
     "simulate",
     "scenarios",
     "scenario_info",
@@ -62,6 +73,8 @@ _Param: TypeAlias = float | npt.ArrayLike
 """A scalar (the same value on every joint/motor) or an array-like of shape (n,)."""
 _Transmission: TypeAlias = Linear | Cubic | VsaII
 """Any of the three transmission characteristics."""
+_Device: TypeAlias = PalliExponential | MiglioreQuadratic | VsaCubicPolynomial
+"""Any of the three antagonistic (p, s) devices."""
 _Result: TypeAlias = dict[str, Any]
 """The dict returned by ``simulate`` and ``read_mcap`` (keys in ``simulate``'s docs)."""
 
@@ -469,6 +482,53 @@ class AntagonisticNewton:
     def mean_iterations(self) -> float:
         """Mean Newton iterations per successful solve (0 before the first)."""
 
+# ----- reference trajectories ---------------------------------------------------------------
+
+@final
+class Reference:
+    """A reference trajectory q_d(t), four times differentiable (001 slides, "Feedback
+    linearization"; the tracking laws need q_d ... q_d^(4)).
+
+    Build one with a static constructor; ``sample(t)`` returns the (5, nv) array the
+    tracking laws' ``compute`` accept as ``q_d`` in place of five arrays.
+    """
+
+    @staticmethod
+    def rest_to_rest(
+        start: _Param, goal: _Param, duration: float, t0: float = 0.0
+    ) -> Reference:
+        """start + (goal - start) s((t - t0)/T), s(tau) = 126 tau^5 - 420 tau^6 + 540 tau^7
+        - 315 tau^8 + 70 tau^9: q_d^(1) ... q_d^(4) vanish at both ends; start before t0,
+        goal after t0 + T. ``duration`` > 0, else ``ValueError``."""
+    @staticmethod
+    def sines(
+        offset: _Param,
+        amplitude: npt.ArrayLike,
+        frequency: npt.ArrayLike,
+        phase: npt.ArrayLike = 0.0,
+    ) -> Reference:
+        """offset + sum_j a_j sin(2 pi f_j t + phi_j) per joint (``frequency`` in Hz).
+
+        ``amplitude``, ``frequency``, ``phase``: scalars (broadcast to offset's length),
+        (nv,) arrays (one sine per joint) or (m, nv) arrays (a sum of m sines).
+        """
+    @staticmethod
+    def waypoints(points: npt.ArrayLike, times: npt.ArrayLike) -> Reference:
+        """Rest-to-rest segments through ``points`` (m, nv) at ``times`` (m,) (strictly
+        increasing); at rest at the first point before times[0] and at the last after."""
+    @staticmethod
+    def constant(q: npt.ArrayLike) -> Reference:
+        """The set-point q (nv,); all derivatives zero."""
+    @staticmethod
+    def steps(values: npt.ArrayLike, times: npt.ArrayLike) -> Reference:
+        """Piecewise constant: ``values[i]`` ((m, nv)) from ``times[i]`` ((m,), increasing)
+        on; derivatives zero (e.g. open-loop bang-bang torques, Sect. 5.1)."""
+    def sample(self, t: float) -> _Matrix:
+        """The sample at time t: a (5, nv) array, rows q_d, q_d^(1), ..., q_d^(4)."""
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+
 # ----- controllers --------------------------------------------------------------------------
 #
 # Built once, called many times; an object may be shared between threads (calls are
@@ -545,9 +605,9 @@ class GravityCancellation:
         theta: npt.ArrayLike,
         dq: npt.ArrayLike,
         dtheta: npt.ArrayLike,
-        tau0: npt.ArrayLike,
+        tau0: _Param,
     ) -> _Vector:
-        """The motor torque tau = tau_g + tau0 at the measured state."""
+        """The motor torque tau = tau_g + tau0 at the measured state (tau0 a scalar or (nv,))."""
     def gravity_torque(
         self,
         q: npt.ArrayLike,
@@ -556,6 +616,15 @@ class GravityCancellation:
         dtheta: npt.ArrayLike,
     ) -> _Vector:
         """tau_g = g + K⁻¹ D_theta g' + K⁻¹ B g'' of (13) at the measured state."""
+    @property
+    def link_acceleration(self) -> _Vector | None:
+        """q^(2) of (1) at the state of the last call (None before the first call)."""
+    @property
+    def gravity(self) -> _Vector | None:
+        """g(q) of the last call (None before the first call)."""
+    @property
+    def gravity_rate(self) -> _Vector | None:
+        """g' = (dg/dq) q' of the last call (None before the first call)."""
 
 @final
 class CancellingPd:
@@ -586,11 +655,11 @@ class CancellingPd:
     def set_target(self, q_d: npt.ArrayLike) -> None:
         """Change the set-point q_d."""
     @property
-    def pd_torque(self) -> _Vector:
-        """The PD part tau0 of the last call."""
+    def pd_torque(self) -> _Vector | None:
+        """The PD part tau0 of the last call (None before the first call)."""
     @property
-    def gravity_torque(self) -> _Vector:
-        """The gravity-cancelling part tau_g of the last call."""
+    def gravity_torque(self) -> _Vector | None:
+        """The gravity-cancelling part tau_g of the last call (None before the first call)."""
     def motor_equilibrium(self) -> _Vector:
         """The motor position at the closed-loop equilibrium q = q_d."""
 
@@ -716,14 +785,14 @@ class PdQuasiStatic:
     def motor_reference(self) -> _Vector:
         """The motor reference theta_d = q_d + K⁻¹ g(q_d)."""
     @property
-    def iterations(self) -> int:
-        """Newton iterations of the last call."""
+    def iterations(self) -> int | None:
+        """Newton iterations of the last call (None before the first call)."""
     @property
-    def residual(self) -> float:
-        """Final residual ‖g(qbar) + K (qbar - theta)‖∞ of the last call."""
+    def residual(self) -> float | None:
+        """Final residual ‖g(qbar) + K (qbar - theta)‖∞ of the last call (None before it)."""
     @property
-    def quasi_static_position(self) -> _Vector:
-        """qbar(theta) of the last call."""
+    def quasi_static_position(self) -> _Vector | None:
+        """qbar(theta) of the last call (None before the first call)."""
     def reset(self) -> None:
         """Forget the warm start (the next call starts from theta)."""
 
@@ -753,12 +822,17 @@ class FeedbackLinearization:
         dq: npt.ArrayLike,
         dtheta: npt.ArrayLike,
         q_d: npt.ArrayLike,
-        dq_d: npt.ArrayLike,
-        ddq_d: npt.ArrayLike,
-        d3q_d: npt.ArrayLike,
-        d4q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike | None = None,
+        ddq_d: npt.ArrayLike | None = None,
+        d3q_d: npt.ArrayLike | None = None,
+        d4q_d: npt.ArrayLike | None = None,
     ) -> _Vector:
-        """The tracking torque for the reference sample (q_d, ..., q_d^(4))."""
+        """The tracking torque for the reference sample.
+
+        Either ``q_d = ref.sample(t)`` of shape (5, nv) alone (rows q_d ... q_d^(4)), or the
+        five arrays ``q_d, dq_d, ddq_d, d3q_d, d4q_d`` of shape (nv,); any other combination
+        raises ``ValueError`` naming the missing argument.
+        """
     def compute_with_input(
         self,
         q: npt.ArrayLike,
@@ -769,14 +843,14 @@ class FeedbackLinearization:
     ) -> _Vector:
         """The inner linearizing torque making q^(4) = v (no outer loop)."""
     @property
-    def link_acceleration(self) -> _Vector:
-        """q^(2) computed from the state by the last call."""
+    def link_acceleration(self) -> _Vector | None:
+        """q^(2) computed from the state by the last call (None before the first call)."""
     @property
-    def link_jerk(self) -> _Vector:
-        """q^(3) computed from the state by the last call."""
+    def link_jerk(self) -> _Vector | None:
+        """q^(3) computed from the state by the last call (None before the first call)."""
     @property
-    def new_input(self) -> _Vector:
-        """The new input v of the last call."""
+    def new_input(self) -> _Vector | None:
+        """The new input v of the last call (None before the first call)."""
 
 @final
 class Feedforward:
@@ -789,12 +863,13 @@ class Feedforward:
     def compute(
         self,
         q_d: npt.ArrayLike,
-        dq_d: npt.ArrayLike,
-        ddq_d: npt.ArrayLike,
-        d3q_d: npt.ArrayLike,
-        d4q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike | None = None,
+        ddq_d: npt.ArrayLike | None = None,
+        d3q_d: npt.ArrayLike | None = None,
+        d4q_d: npt.ArrayLike | None = None,
     ) -> tuple[_Vector, _Vector, _Vector]:
-        """``(tau_d, theta_d, dtheta_d)`` at one reference sample."""
+        """``(tau_d, theta_d, dtheta_d)`` at one reference sample: ``q_d = ref.sample(t)``
+        ((5, nv)) alone, or the five (nv,) arrays ``q_d ... d4q_d``."""
 
 @final
 class LinearTracking:
@@ -813,12 +888,17 @@ class LinearTracking:
         dq: npt.ArrayLike,
         dtheta: npt.ArrayLike,
         q_d: npt.ArrayLike,
-        dq_d: npt.ArrayLike,
-        ddq_d: npt.ArrayLike,
-        d3q_d: npt.ArrayLike,
-        d4q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike | None = None,
+        ddq_d: npt.ArrayLike | None = None,
+        d3q_d: npt.ArrayLike | None = None,
+        d4q_d: npt.ArrayLike | None = None,
     ) -> _Vector:
-        """The motor torque for the reference sample (q_d, ..., q_d^(4))."""
+        """The motor torque for the reference sample.
+
+        Either ``q_d = ref.sample(t)`` of shape (5, nv) alone (rows q_d ... q_d^(4)), or the
+        five arrays ``q_d, dq_d, ddq_d, d3q_d, d4q_d`` of shape (nv,); any other combination
+        raises ``ValueError`` naming the missing argument.
+        """
 
 @final
 class NonlinearCancellation:
@@ -846,21 +926,21 @@ class NonlinearCancellation:
         theta: npt.ArrayLike,
         dq: npt.ArrayLike,
         dtheta: npt.ArrayLike,
-        tau0: npt.ArrayLike,
+        tau0: _Param,
     ) -> _Vector:
-        """The motor torque tau = tau_g + alpha_g tau0 of (26) at the measured state."""
+        """The motor torque tau = tau_g + alpha_g tau0 of (26) (tau0 a scalar or (nv,))."""
     @property
-    def phi0(self) -> _Vector:
-        """The target deformation phi0 of (28) of the last call."""
+    def phi0(self) -> _Vector | None:
+        """The target deformation phi0 of (28) of the last call (None before the first call)."""
     @property
-    def dphi0(self) -> _Vector:
-        """Its rate (30) of the last call."""
+    def dphi0(self) -> _Vector | None:
+        """Its rate (30) of the last call (None before the first call)."""
     @property
-    def alpha_g(self) -> _Vector:
-        """alpha_g = sigma(phi0) / sigma(phi) of the last call."""
+    def alpha_g(self) -> _Vector | None:
+        """alpha_g = sigma(phi0) / sigma(phi) of the last call (None before the first call)."""
     @property
-    def gravity_torque(self) -> _Vector:
-        """The gravity part tau_g of the last call."""
+    def gravity_torque(self) -> _Vector | None:
+        """The gravity part tau_g of the last call (None before the first call)."""
     def reset(self) -> None:
         """Forget the previous phi0 (Newton warm start)."""
 
@@ -892,27 +972,27 @@ class VsaCancellation:
         theta: npt.ArrayLike,
         dq: npt.ArrayLike,
         dtheta: npt.ArrayLike,
-        tau0: npt.ArrayLike,
+        tau0: _Param,
     ) -> _Vector:
-        """The motor torques (tau1, tau2) of (39), shape (2nv,)."""
+        """The motor torques (tau1, tau2) of (39), shape (2nv,) (tau0 a scalar or (2nv,))."""
     @property
-    def phi0(self) -> _Vector:
-        """The target deformations (phi10, phi20) of (40) of the last call, (2nv,)."""
+    def phi0(self) -> _Vector | None:
+        """The target deformations (phi10, phi20) of (40) of the last call, (2nv,) (None before it)."""
     @property
-    def dphi0(self) -> _Vector:
-        """Their rates of the last call, (2nv,)."""
+    def dphi0(self) -> _Vector | None:
+        """Their rates of the last call, (2nv,) (None before the first call)."""
     @property
-    def device_stiffness(self) -> _Vector:
-        """The device stiffness sigma_t = sigma(phi1) + sigma(phi2) per joint, (nv,)."""
+    def device_stiffness(self) -> _Vector | None:
+        """The device stiffness sigma_t = sigma(phi1) + sigma(phi2) per joint, (nv,) (None before it)."""
     @property
-    def iterations(self) -> list[int]:
-        """Newton iterations per joint at the last call."""
+    def iterations(self) -> list[int] | None:
+        """Newton iterations per joint at the last call (None before the first call)."""
     @property
-    def residuals(self) -> list[float]:
-        """Residual of (40) per joint at the last call."""
+    def residuals(self) -> list[float] | None:
+        """Residual of (40) per joint at the last call (None before the first call)."""
     @property
-    def mean_iterations(self) -> float:
-        """Mean Newton iterations per joint solve since construction."""
+    def mean_iterations(self) -> float | None:
+        """Mean Newton iterations per joint solve since construction (None before the first call)."""
     def reset(self) -> None:
         """Forget the previous solutions of (40) (the branch is chosen again)."""
 
@@ -946,17 +1026,17 @@ class AntagonisticConstantCancellation:
     def shares(self) -> _Vector:
         """The gravity shares beta (m*nv): theta - theta0 = beta g(q), sum_i K_i beta_i = 1."""
     @property
-    def gravity_torque(self) -> _Vector:
-        """The gravity part tau_g of the last call (m*nv)."""
+    def gravity_torque(self) -> _Vector | None:
+        """The gravity part tau_g of the last call (m*nv) (None before the first call)."""
     def compute(
         self,
         q: npt.ArrayLike,
         theta: npt.ArrayLike,
         dq: npt.ArrayLike,
         dtheta: npt.ArrayLike,
-        tau0: npt.ArrayLike,
+        tau0: _Param,
     ) -> _Vector:
-        """The motor torques tau = tau0 + tau_g of (54), shape (m*nv,)."""
+        """The motor torques tau = tau0 + tau_g of (54), shape (m*nv,) (tau0 a scalar or (m*nv,))."""
 
 @final
 class VariableStiffnessFl:
@@ -991,15 +1071,21 @@ class VariableStiffnessFl:
         k: npt.ArrayLike,
         dk: npt.ArrayLike,
         q_d: npt.ArrayLike,
-        dq_d: npt.ArrayLike,
-        ddq_d: npt.ArrayLike,
-        d3q_d: npt.ArrayLike,
-        d4q_d: npt.ArrayLike,
-        k_d: npt.ArrayLike,
-        dk_d: npt.ArrayLike,
-        ddk_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike | None = None,
+        ddq_d: npt.ArrayLike | None = None,
+        d3q_d: npt.ArrayLike | None = None,
+        d4q_d: npt.ArrayLike | None = None,
+        k_d: npt.ArrayLike | None = None,
+        dk_d: npt.ArrayLike | None = None,
+        ddk_d: npt.ArrayLike | None = None,
     ) -> tuple[_Vector, _Vector]:
-        """``(tau, stiffness_input)`` of the tracking law (``SingularError`` if some k <= 0)."""
+        """``(tau, stiffness_input)`` of the tracking law (``SingularError`` if some k <= 0).
+
+        The link reference: ``q_d = ref.sample(t)`` (5, nv) alone, or the five (nv,) arrays
+        ``q_d ... d4q_d``; the stiffness reference (required): ``k_d = kref.sample(t)``
+        ((5, nv) or (3, nv): rows k_d, dk_d, ddk_d first) alone, or ``k_d, dk_d, ddk_d``.
+        Any other combination raises ``ValueError`` naming the missing argument.
+        """
     def compute_with_input(
         self,
         q: npt.ArrayLike,
@@ -1039,17 +1125,364 @@ class VsFeedforward:
     def compute(
         self,
         q_d: npt.ArrayLike,
-        dq_d: npt.ArrayLike,
-        ddq_d: npt.ArrayLike,
-        d3q_d: npt.ArrayLike,
-        d4q_d: npt.ArrayLike,
-        k_d: npt.ArrayLike,
-        dk_d: npt.ArrayLike,
-        ddk_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike | None = None,
+        ddq_d: npt.ArrayLike | None = None,
+        d3q_d: npt.ArrayLike | None = None,
+        d4q_d: npt.ArrayLike | None = None,
+        k_d: npt.ArrayLike | None = None,
+        dk_d: npt.ArrayLike | None = None,
+        ddk_d: npt.ArrayLike | None = None,
     ) -> tuple[_Vector, _Vector, _Vector, _Vector, _Vector, _Vector]:
-        """``(tau_d, theta_d, dtheta_d, ddtheta_d, tau_k_d, stiffness_input_d)``."""
+        """``(tau_d, theta_d, dtheta_d, ddtheta_d, tau_k_d, stiffness_input_d)``.
+
+        The references as in ``VariableStiffnessFl.compute`` (each a sample alone or all
+        the arrays; ``k_d`` required).
+        """
+
+# ----- antagonistic variable-stiffness devices (002 slides) ---------------------------------
+
+@final
+class PalliExponential:
+    """Exponential device (Palli et al.): f(s) = exp(a s), g(delta) = b sinh(c delta),
+    h = d (cosh(c delta) exp(a s) - 1)."""
+
+    def __new__(
+        cls, a: float = 2.0, b: float = 1.0, c: float = 5.0, d: float = 1.0
+    ) -> PalliExponential: ...
+    @property
+    def params(self) -> tuple[float, float, float, float]:
+        """(a, b, c, d)."""
+    @property
+    def name(self) -> str:
+        """The device name."""
+    def f(self, s: float) -> float:
+        """The stiffness factor f(s)."""
+    def g(self, delta: float) -> float:
+        """The deflection function g(delta), delta = q - p."""
+    def h(self, delta: float, s: float) -> float:
+        """The stiffness-actuator load h(delta, s)."""
+    def torque(self, delta: float, s: float) -> float:
+        """The elastic torque tau_e = f(s) g(delta)."""
+    def stiffness(self, delta: float, s: float) -> float:
+        """The joint stiffness k = f(s) g'(delta)."""
+    def eval(self, delta: float, s: float) -> dict[str, float]:
+        """All device functions at (delta, s): delta, s, f, df, ddf, dddf, g, dg, ddg, dddg,
+        h, dh_ddelta, dh_ds, torque, stiffness."""
+
+@final
+class MiglioreQuadratic:
+    """Quadratic device (Migliore et al.): f(s) = a1 s + a2, g(delta) = delta,
+    h = b1 s^2 + b2 delta^2."""
+
+    def __new__(
+        cls, a1: float = 20.0, a2: float = 5.0, b1: float = 10.0, b2: float = 5.0
+    ) -> MiglioreQuadratic: ...
+    @property
+    def params(self) -> tuple[float, float, float, float]:
+        """(a1, a2, b1, b2)."""
+    @property
+    def name(self) -> str:
+        """The device name."""
+    def f(self, s: float) -> float:
+        """The stiffness factor f(s)."""
+    def g(self, delta: float) -> float:
+        """The deflection function g(delta), delta = q - p."""
+    def h(self, delta: float, s: float) -> float:
+        """The stiffness-actuator load h(delta, s)."""
+    def torque(self, delta: float, s: float) -> float:
+        """The elastic torque tau_e = f(s) g(delta)."""
+    def stiffness(self, delta: float, s: float) -> float:
+        """The joint stiffness k = f(s) g'(delta)."""
+    def eval(self, delta: float, s: float) -> dict[str, float]:
+        """All device functions at (delta, s): delta, s, f, df, ddf, dddf, g, dg, ddg, dddg,
+        h, dh_ddelta, dh_ds, torque, stiffness."""
+
+@final
+class VsaCubicPolynomial:
+    """Cubic-polynomial VSA device: f(s) = a1 s^2 + a2 s + a3, g(delta) = delta,
+    h = b1 s^3 + b2 delta^2 s + b3 s."""
+
+    def __new__(
+        cls,
+        a: npt.ArrayLike = (30.0, 10.0, 5.0),
+        b: npt.ArrayLike = (2.0, 5.0, 1.0),
+    ) -> VsaCubicPolynomial: ...
+    @property
+    def params(self) -> tuple[list[float], list[float]]:
+        """(a, b) = ([a1, a2, a3], [b1, b2, b3])."""
+    @property
+    def name(self) -> str:
+        """The device name."""
+    def f(self, s: float) -> float:
+        """The stiffness factor f(s)."""
+    def g(self, delta: float) -> float:
+        """The deflection function g(delta), delta = q - p."""
+    def h(self, delta: float, s: float) -> float:
+        """The stiffness-actuator load h(delta, s)."""
+    def torque(self, delta: float, s: float) -> float:
+        """The elastic torque tau_e = f(s) g(delta)."""
+    def stiffness(self, delta: float, s: float) -> float:
+        """The joint stiffness k = f(s) g'(delta)."""
+    def eval(self, delta: float, s: float) -> dict[str, float]:
+        """All device functions at (delta, s): delta, s, f, df, ddf, dddf, g, dg, ddg, dddg,
+        h, dh_ddelta, dh_ds, torque, stiffness."""
+
+@final
+class AntagonisticFl:
+    """Feedback linearization of antagonistic variable-stiffness devices in (p, s)
+    coordinates (002 slides, "Application to Antagonistic Variable Stiffness Devices").
+
+    M q^(2) + N + f(s) g(q - p) = 0, B p^(2) = tau/2 + f(s) g(p - q)/2,
+    B s^(2) = tau_k - h(q - p, s); outputs q and k = f(s) g'(q - p), linearized to
+    q^(4) = v_q, k^(2) = v_k with poles (s + lam)^4 and (s + mu)^2. ``device``: one device
+    for every joint or a sequence of nv; ``motor_inertia``: B, scalar or (nv,). Motor
+    coordinates p = (theta_a - theta_b)/2, s = theta_a + theta_b; motor torques
+    (tau_a, tau_b) = ((tau_k + tau)/2, (tau_k - tau)/2).
+    """
+
+    def __new__(
+        cls,
+        model: Model,
+        device: _Device | list[_Device] | tuple[_Device, ...],
+        motor_inertia: _Param,
+        lam: float,
+        mu: float,
+    ) -> AntagonisticFl: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        p: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dp: npt.ArrayLike,
+        s: npt.ArrayLike,
+        ds: npt.ArrayLike,
+        q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike | None = None,
+        ddq_d: npt.ArrayLike | None = None,
+        d3q_d: npt.ArrayLike | None = None,
+        d4q_d: npt.ArrayLike | None = None,
+        k_d: npt.ArrayLike | None = None,
+        dk_d: npt.ArrayLike | None = None,
+        ddk_d: npt.ArrayLike | None = None,
+    ) -> tuple[_Vector, _Vector, _Vector, _Vector]:
+        """``(tau, tau_k, tau_alpha, tau_beta)`` of the tracking law; the references as in
+        ``VariableStiffnessFl.compute``. ``SingularError`` where the decoupling matrix is
+        singular (e.g. k <= 0)."""
+    def compute_with_input(
+        self,
+        q: npt.ArrayLike,
+        p: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dp: npt.ArrayLike,
+        s: npt.ArrayLike,
+        ds: npt.ArrayLike,
+        v_q: npt.ArrayLike,
+        v_k: npt.ArrayLike,
+    ) -> tuple[_Vector, _Vector, _Vector, _Vector]:
+        """``(tau, tau_k, tau_alpha, tau_beta)`` making q^(4) = v_q and k^(2) = v_k."""
+    def decoupling_matrix(
+        self,
+        q: npt.ArrayLike,
+        p: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dp: npt.ArrayLike,
+        s: npt.ArrayLike,
+        ds: npt.ArrayLike,
+    ) -> _Matrix:
+        """Q (2nv, 2nv): [q^(4); k^(2)] = [alpha; kappa] + Q [tau; tau_k]."""
+    @property
+    def new_input(self) -> tuple[_Vector, _Vector] | None:
+        """(v_q, v_k) of the last call (None before the first call)."""
+    @property
+    def devices(self) -> list[str]:
+        """The device names, one per joint."""
+    @property
+    def stiffness(self) -> _Vector | None:
+        """k = f(s) g'(q - p) of the last call (None before the first call)."""
+    @property
+    def stiffness_rate(self) -> _Vector | None:
+        """k^(1) of the last call (None before the first call)."""
+    @property
+    def link_acceleration(self) -> _Vector | None:
+        """q^(2) of the last call (None before the first call)."""
+    @property
+    def link_jerk(self) -> _Vector | None:
+        """q^(3) of the last call (None before the first call)."""
+    @staticmethod
+    def ps_from_motors(theta_alpha: float, theta_beta: float) -> tuple[float, float]:
+        """(p, s) = ((theta_alpha - theta_beta)/2, theta_alpha + theta_beta)."""
+    @staticmethod
+    def motors_from_ps(p: float, s: float) -> tuple[float, float]:
+        """(theta_alpha, theta_beta) = (p + s/2, s/2 - p)."""
+    @staticmethod
+    def motor_torques(tau: float, tau_k: float) -> tuple[float, float]:
+        """(tau_alpha, tau_beta) = ((tau_k + tau)/2, (tau_k - tau)/2)."""
+
+@final
+class DynamicExtension:
+    """The dynamic extension tau_k^(2) = u_k of stiffness model 1 (002 slides, "Dynamic
+    Feedback Linearization"): a double integrator per joint, state (tau_k, tau_k^(1))."""
+
+    def __new__(cls, k0: npt.ArrayLike, dk0: _Param | None = None) -> DynamicExtension: ...
+    def step(self, u_k: npt.ArrayLike, dt: float) -> None:
+        """tau_k += tau_k^(1) dt + u_k dt^2/2, tau_k^(1) += u_k dt (exact for held u_k)."""
+    @property
+    def tau_k(self) -> _Vector:
+        """tau_k = k (nv,)."""
+    @property
+    def dtau_k(self) -> _Vector:
+        """tau_k^(1) = k^(1) (nv,)."""
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+
+# ----- plants (flex-sim) --------------------------------------------------------------------
+
+@final
+class ElasticPlant:
+    """Elastic joints, eqs. (1-2): M q^(2) + c + g + D_q q^(1) + K (q - theta) = 0,
+    B theta^(2) + D_theta theta^(1) + K (theta - q) = tau.
+
+    State x = (q, theta, dq, dtheta) (4nv), input tau (nv).
+    """
+
+    def __new__(cls, model: Model, drives: ElasticDrives) -> ElasticPlant: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    @property
+    def state_dim(self) -> int:
+        """Length of x."""
+    @property
+    def input_dim(self) -> int:
+        """Length of u."""
+    def derivative(self, t: float, x: npt.ArrayLike, u: npt.ArrayLike) -> _Vector:
+        """dx/dt = f(t, x, u), a new (state_dim,) array."""
+
+@final
+class NonlinearPlant:
+    """Nonlinear flexible joints, eqs. (22-23): M q^(2) + c + g + D_q q^(1) + tau_e(phi) = 0,
+    B theta^(2) + D_theta theta^(1) - tau_e(phi) = tau, phi = q - theta.
+
+    State x = (q, theta, dq, dtheta) (4nv), input tau (nv).
+    """
+
+    def __new__(
+        cls,
+        model: Model,
+        transmission: _Transmission | list[_Transmission] | tuple[_Transmission, ...],
+        b: _Param,
+        d_q: _Param | None = None,
+        d_theta: _Param | None = None,
+    ) -> NonlinearPlant: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    @property
+    def state_dim(self) -> int:
+        """Length of x."""
+    @property
+    def input_dim(self) -> int:
+        """Length of u."""
+    def derivative(self, t: float, x: npt.ArrayLike, u: npt.ArrayLike) -> _Vector:
+        """dx/dt = f(t, x, u), a new (state_dim,) array."""
+
+@final
+class AntagonisticPlant:
+    """Antagonistic (VSA) joints, eqs. (31-33): two motors per joint through the joint's
+    characteristic, B_i theta_i^(2) + D_theta,i theta_i^(1) - tau_e(phi_i) = tau_i.
+
+    State x = (q, theta1, theta2, dq, dtheta1, dtheta2) (6nv), input (tau1, tau2) (2nv);
+    ``b``, ``d_theta`` scalars or (2nv,) (first motors, then second motors).
+    """
+
+    def __new__(
+        cls,
+        model: Model,
+        transmission: _Transmission | list[_Transmission] | tuple[_Transmission, ...],
+        b: _Param,
+        d_q: _Param | None = None,
+        d_theta: _Param | None = None,
+    ) -> AntagonisticPlant: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    @property
+    def state_dim(self) -> int:
+        """Length of x."""
+    @property
+    def input_dim(self) -> int:
+        """Length of u."""
+    def derivative(self, t: float, x: npt.ArrayLike, u: npt.ArrayLike) -> _Vector:
+        """dx/dt = f(t, x, u), a new (state_dim,) array."""
+
+@final
+class VariableStiffnessPlant:
+    """Variable joint stiffness (002 slides): M q^(2) + N + K (q - theta) = 0,
+    B theta^(2) + K (theta - q) = tau, K = diag(k), k^(2) = beta + gamma u_k.
+
+    ``stiffness="direct"``: model 1 (k^(2) = u_k); a gain gamma (scalar or (nv,)): model 2
+    (k^(2) = gamma u_k). State x = (q, theta, dq, dtheta, k, dk) (6nv), input (tau, u_k)
+    (2nv).
+    """
+
+    def __new__(
+        cls, model: Model, b: _Param, stiffness: str | _Param = "direct"
+    ) -> VariableStiffnessPlant: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    @property
+    def state_dim(self) -> int:
+        """Length of x."""
+    @property
+    def input_dim(self) -> int:
+        """Length of u."""
+    def derivative(self, t: float, x: npt.ArrayLike, u: npt.ArrayLike) -> _Vector:
+        """dx/dt = f(t, x, u), a new (state_dim,) array."""
 
 # ----- simulator ----------------------------------------------------------------------------
+
+@final
+class McapOptions:
+    """Options of the MCAP writer of ``simulate(..., mcap=path, mcap_options=...)``.
+
+    ``chunk_size`` (bytes, > 0), ``flush_interval`` (seconds of wall time, None: off),
+    ``flush_every`` (records, None: off), ``compression`` ("zstd", "lz4", "none"),
+    ``joint_states`` (publish /joint_states), ``sync_on_finish`` (fsync at the end).
+    """
+
+    def __new__(
+        cls,
+        *,
+        chunk_size: int = 32768,
+        flush_interval: float | None = 0.1,
+        flush_every: int | None = None,
+        compression: str = "zstd",
+        joint_states: bool = True,
+        sync_on_finish: bool = True,
+    ) -> McapOptions: ...
+    @property
+    def chunk_size(self) -> int:
+        """Target uncompressed chunk size in bytes."""
+    @property
+    def flush_interval(self) -> float | None:
+        """Time-based flush interval in seconds (None: off)."""
+    @property
+    def flush_every(self) -> int | None:
+        """Flush after this many records (None: off)."""
+    @property
+    def compression(self) -> str:
+        """The chunk compression: 'zstd', 'lz4' or 'none'."""
+    @property
+    def joint_states(self) -> bool:
+        """Whether /joint_states is published."""
+    @property
+    def sync_on_finish(self) -> bool:
+        """Whether the file is fsynced at the end."""
 
 def simulate(
     name: str,
@@ -1059,6 +1492,7 @@ def simulate(
     control_period: float | None = None,
     mcap: str | PathLike[str] | None = None,
     log_period: float | None = None,
+    mcap_options: McapOptions | None = None,
 ) -> _Result:
     """Run scenario ``name`` (see ``scenarios()``) and return its logs as NumPy arrays.
 
@@ -1068,7 +1502,8 @@ def simulate(
     ``control_period`` selects it), ``log_period`` [s] of the records (default 1e-3). With
     ``mcap=path`` the run is also written to that MCAP file (channels ``/robot``, ``/twin``,
     ``/joint_states`` (``foxglove.JointStates``), ``/reference``); the file is finished even
-    when the run fails. The GIL is released during the run; Ctrl-C stops it
+    when the run fails; ``mcap_options`` (a ``McapOptions``, only with ``mcap``) sets the
+    writer's chunking, flushing and compression. The GIL is released during the run; Ctrl-C stops it
     (``KeyboardInterrupt``).
 
     Keys of the result: ``t`` (samples,) and ``q``, ``dq``, ``theta``, ``dtheta``, ``tau``,
