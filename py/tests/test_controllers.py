@@ -137,8 +137,8 @@ def test_pd_quasi_static() -> None:
     for q, th, v, w in states():
         tau = law.compute([q], [th], [v], [w])
         close(tau, [kp * (theta_d - th) - kd * w + g(quasi_static(th, k))], 1e-8)
-        assert law.residual < 1e-8
-        assert law.iterations >= 0
+        assert law.residual is not None and law.residual < 1e-8
+        assert law.iterations is not None and law.iterations >= 0
         close(law.quasi_static_position, [quasi_static(th, k)], 1e-10)
     law.reset()
     with pytest.raises(ValueError):
@@ -231,6 +231,7 @@ def test_controllers_on_a_7_dof_arm_from_threads() -> None:
     x = rng.standard_normal((9, arm.nv))
     tau = fl.compute(*x)
     assert tau.shape == (7,) and np.all(np.isfinite(tau))
+    assert fl.new_input is not None
     again = fl.compute_with_input(x[0], x[1], x[2], x[3], fl.new_input)
     np.testing.assert_allclose(again, tau, rtol=1e-12)
 
@@ -284,9 +285,10 @@ def test_vsa_cancellation_at_rest_and_singular() -> None:
     assert tau.shape == (2,)
     close(tau, [tau_p + 1.0, -tau_p + 1.0], 1e-9)
     close(vsa.device_stiffness, [2 * t.stiffness(0.1)])
+    assert vsa.phi0 is not None and vsa.iterations is not None and vsa.residuals is not None
     close(np.sort(vsa.phi0), [-0.1, 0.1], 1e-9)
     assert len(vsa.iterations) == 1 and len(vsa.residuals) == 1
-    assert vsa.mean_iterations >= 0.0
+    assert vsa.mean_iterations is not None and vsa.mean_iterations >= 0.0
     vsa.reset()
     # theta1 = theta2: the matrix A of Sect. 5 is singular
     with pytest.raises(fj.SingularError, match="singular"):
@@ -536,8 +538,10 @@ def test_shapes_and_nan_are_value_errors() -> None:
     ok = ([0.1], [0.0], [0.0], [0.0])
     with pytest.raises(ValueError, match=r"^q: expected shape \(1,\), got \(2,\)$"):
         law.compute([0.1, 0.2], *ok[1:], [0.0])
-    with pytest.raises(ValueError, match=r"^tau0: expected shape \(1,\), got \(\)$"):
-        law.compute(*ok, np.float64(0.0))
+    with pytest.raises(ValueError, match=r"^tau0: expected shape \(1,\), got \(2,\)$"):
+        law.compute(*ok, [0.0, 1.0])
+    with pytest.raises(ValueError, match="^tau0 contains a non-finite value"):
+        law.compute(*ok, float("nan"))
     with pytest.raises(ValueError, match="^dtheta contains a non-finite value"):
         law.compute(*ok[:3], [float("nan")], [0.0])
     with pytest.raises(ValueError, match="^theta contains a non-finite value"):
@@ -623,3 +627,245 @@ def test_antagonistic_rates() -> None:
     assert ds1 * d10 + ds2 * d20 == pytest.approx(0.5)
     with pytest.raises(fj.SingularError):
         fj.antagonistic_rates(cubic, 0.05, 0.05, 1.0, 0.0)
+
+
+# ----- reference samples, scalar tau0, results before the first call ---------------------------
+
+
+def test_reference_sample_in_the_tracking_laws() -> None:
+    ref = fj.Reference.rest_to_rest([0.0], [1.0], 2.0)
+    fl = fj.FeedbackLinearization(LINK, drives(), lam=10.0)
+    lt = fj.LinearTracking(LINK, drives(), 40.0, 5.0)
+    ff = fj.Feedforward(LINK, drives())
+    for (q, th, v, w), t in zip(states(4), [0.3, 0.8, 1.1, 1.7]):
+        s = ref.sample(t)
+        five = [s[k] for k in range(5)]
+        np.testing.assert_array_equal(
+            fl.compute([q], [th], [v], [w], s), fl.compute([q], [th], [v], [w], *five)
+        )
+        np.testing.assert_array_equal(
+            lt.compute([q], [th], [v], [w], s), lt.compute([q], [th], [v], [w], *five)
+        )
+        for a, b in zip(ff.compute(s), ff.compute(*five)):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(ff.compute(s.tolist())[0], ff.compute(*five)[0])
+    st = ([0.1], [0.0], [0.0], [0.0])
+    with pytest.raises(ValueError, match=r"^q_d: expected shape \(5, 1\), got \(1,\)"):
+        fl.compute(*st, [0.5])
+    with pytest.raises(ValueError, match=r"^q_d: expected shape \(5, 1\), got \(5, 2\)"):
+        fl.compute(*st, np.zeros((5, 2)))
+    with pytest.raises(ValueError, match="^ddq_d, d3q_d, d4q_d: missing"):
+        fl.compute(*st, [0.5], [0.0])
+    with pytest.raises(ValueError, match=r"^q_d: expected shape \(1,\), got \(5, 1\)$"):
+        fl.compute(*st, ref.sample(0.5), [0.0], [0.0], [0.0], [0.0])
+    with pytest.raises(ValueError, match=r"^d4q_d: missing"):
+        ff.compute([0.5], [0.0], [0.0], [0.0])
+
+
+def test_reference_sample_in_the_variable_stiffness_laws() -> None:
+    b = 50.0
+    qref = fj.Reference.sines([0.1], 0.2, 0.5)
+    kref = fj.Reference.rest_to_rest([150.0], [200.0], 1.0)
+    law = fj.VariableStiffnessFl(LINK, b, lam=10.0, mu=5.0)
+    ff = fj.VsFeedforward(LINK, b)
+    x = ([0.1], [0.05], [0.2], [0.0], [140.0], [1.0])
+    for t in (0.2, 0.6):
+        qs, ks = qref.sample(t), kref.sample(t)
+        arrays = [qs[k] for k in range(5)] + [ks[k] for k in range(3)]
+        expected = law.compute(*x, *arrays)
+        for got in (
+            law.compute(*x, qs, k_d=ks),
+            law.compute(*x, qs, k_d=ks[:3]),
+            law.compute(*x, qs[0], qs[1], qs[2], qs[3], qs[4], k_d=ks),
+            law.compute(*x, qs, k_d=ks[0], dk_d=ks[1], ddk_d=ks[2]),
+        ):
+            for a, e in zip(got, expected):
+                np.testing.assert_array_equal(a, e)
+        for a, e in zip(ff.compute(qs, k_d=ks), ff.compute(*arrays)):
+            np.testing.assert_array_equal(a, e)
+    with pytest.raises(ValueError, match="^k_d: missing"):
+        law.compute(*x, qref.sample(0.0))
+    with pytest.raises(ValueError, match="^ddk_d: missing"):
+        law.compute(*x, qref.sample(0.0), k_d=[150.0], dk_d=[0.0])
+    with pytest.raises(ValueError, match=r"^k_d: expected shape \(3, 1\) or \(5, 1\)"):
+        law.compute(*x, qref.sample(0.0), k_d=np.zeros((4, 1)))
+
+
+def test_scalar_tau0_equals_array_tau0() -> None:
+    s = ([0.2], [0.1], [0.3], [-0.1])
+    gc = fj.GravityCancellation(LINK, drives())
+    np.testing.assert_array_equal(gc.compute(*s, 0.7), gc.compute(*s, [0.7]))
+    np.testing.assert_array_equal(gc.compute(*s, np.float64(0.7)), gc.compute(*s, [0.7]))
+    nl = fj.NonlinearCancellation(LINK, fj.Cubic(100.0, 500.0), B)
+    np.testing.assert_array_equal(nl.compute(*s, 0.5), nl.compute(*s, [0.5]))
+    vsa = fj.VsaCancellation(LINK, fj.Cubic(100.0, 500.0), B, DQ, DTH)
+    sa = ([0.0], [0.1, -0.1], [0.0], [0.0, 0.0])
+    np.testing.assert_array_equal(vsa.compute(*sa, 1.0), vsa.compute(*sa, [1.0, 1.0]))
+    ac = fj.AntagonisticConstantCancellation(LINK, [100.0, 50.0], B, alpha=[0.5, 0.5])
+    np.testing.assert_array_equal(ac.compute(*sa, -0.2), ac.compute(*sa, [-0.2, -0.2]))
+    arm = fj.Model.two_link()
+    gc2 = fj.GravityCancellation(arm, fj.ElasticDrives.uniform(2, B, 1000.0))
+    s2 = ([0.1, 0.2], [0.1, 0.2], [0.0, 0.0], [0.0, 0.0])
+    np.testing.assert_array_equal(gc2.compute(*s2, 0.3), gc2.compute(*s2, [0.3, 0.3]))
+
+
+def test_gravity_cancellation_exposes_its_intermediates() -> None:
+    law = fj.GravityCancellation(LINK, drives())
+    assert law.link_acceleration is None and law.gravity is None and law.gravity_rate is None
+    q, th, v, w = states(1)[0]
+    law.compute([q], [th], [v], [w], 0.0)
+    close(law.link_acceleration, [link_acc(q, th, v)])
+    close(law.gravity, [g(q)])
+    close(law.gravity_rate, [dg(q, v)])
+    # gravity_torque(...) is a call too
+    law2 = fj.GravityCancellation(LINK, drives())
+    law2.gravity_torque([q], [th], [v], [w])
+    close(law2.gravity, [g(q)])
+
+
+def test_results_are_none_before_the_first_call() -> None:
+    d = drives()
+    s = ([0.2], [0.1], [0.3], [-0.1])
+    r = ([0.5], [0.1], [0.0], [0.0], [0.0])
+    sa = ([0.0], [0.1, -0.1], [0.0], [0.0, 0.0])
+    cubic = fj.Cubic(100.0, 500.0)
+    cases: list[tuple[Any, list[str], Callable[[Any], Any]]] = [
+        (fj.GravityCancellation(LINK, d), ["link_acceleration", "gravity", "gravity_rate"],
+         lambda c: c.compute(*s, 0.0)),
+        (fj.CancellingPd(LINK, d, 100.0, 80.0, [1.0]), ["pd_torque", "gravity_torque"],
+         lambda c: c.compute(*s)),
+        (fj.PdQuasiStatic(LINK, drives(500.0), 100.0, 80.0, [1.0]),
+         ["iterations", "residual", "quasi_static_position"], lambda c: c.compute(*s)),
+        (fj.FeedbackLinearization(LINK, d, lam=10.0), ["link_acceleration", "link_jerk", "new_input"],
+         lambda c: c.compute(*s, *r)),
+        (fj.NonlinearCancellation(LINK, cubic, B), ["phi0", "dphi0", "alpha_g", "gravity_torque"],
+         lambda c: c.compute(*s, 0.0)),
+        (fj.VsaCancellation(LINK, cubic, B),
+         ["phi0", "dphi0", "device_stiffness", "iterations", "residuals", "mean_iterations"],
+         lambda c: c.compute(*sa, 0.0)),
+        (fj.AntagonisticConstantCancellation(LINK, [100.0, 50.0], B, alpha=[0.5, 0.5]),
+         ["gravity_torque"], lambda c: c.compute(*sa, 0.0)),
+        (fj.AntagonisticFl(LINK, fj.PalliExponential(), B, 10.0, 5.0),
+         ["stiffness", "stiffness_rate", "link_acceleration", "link_jerk", "new_input"],
+         lambda c: c.compute_with_input([0.1], [0.0], [0.0], [0.0], [0.1], [0.0], [0.0], [0.0])),
+    ]
+    for law, names, call in cases:
+        for name in names:
+            assert getattr(law, name) is None, (law, name)
+        call(law)
+        for name in names:
+            assert getattr(law, name) is not None, (law, name)
+    # values available from construction stay available
+    assert fj.MotorPd(LINK, d, 1.0, 1.0, [0.0]).motor_reference is not None
+    assert fj.AntagonisticConstantCancellation(LINK, [100.0, 50.0], B, alpha=[0.5, 0.5]).shares is not None
+    # a failed first call produces nothing; set_target is no control step
+    pd = fj.CancellingPd(LINK, d, 100.0, 80.0, [1.0])
+    with pytest.raises(ValueError):
+        pd.compute([float("nan")], [0.0], [0.0], [0.0])
+    pd.set_target([0.5])
+    assert pd.pd_torque is None
+
+
+# ----- antagonistic (p, s) devices, AntagonisticFl, DynamicExtension ---------------------------
+
+DEVICES: list[fj.PalliExponential | fj.MiglioreQuadratic | fj.VsaCubicPolynomial] = [
+    fj.PalliExponential(),
+    fj.MiglioreQuadratic(),
+    fj.VsaCubicPolynomial(),
+]
+
+
+@pytest.mark.parametrize("device", DEVICES, ids=lambda d: repr(d))
+def test_device_functions(device: fj.PalliExponential | fj.MiglioreQuadratic | fj.VsaCubicPolynomial) -> None:
+    h = 1e-6
+    for delta, s in [(0.05, 0.1), (-0.1, 0.3), (0.0, 0.0)]:
+        tau = device.torque(delta, s)
+        assert tau == pytest.approx(device.f(s) * device.g(delta), rel=1e-12, abs=1e-12)
+        fd = (device.torque(delta + h, s) - device.torque(delta - h, s)) / (2 * h)
+        assert device.stiffness(delta, s) == pytest.approx(fd, rel=1e-6)
+        e = device.eval(delta, s)
+        assert e["torque"] == tau and e["stiffness"] == device.stiffness(delta, s)
+        assert e["h"] == pytest.approx(device.h(delta, s))
+    assert isinstance(device.name, str) and device.name
+    with pytest.raises(ValueError, match="non-finite|finite"):
+        device.torque(float("nan"), 0.0)
+
+
+def test_device_parameters() -> None:
+    assert fj.PalliExponential().params == (2.0, 1.0, 5.0, 1.0)
+    assert fj.MiglioreQuadratic(1.0, 2.0, 3.0, 4.0).params == (1.0, 2.0, 3.0, 4.0)
+    a, b = fj.VsaCubicPolynomial().params
+    assert list(a) == [30.0, 10.0, 5.0] and list(b) == [2.0, 5.0, 1.0]
+    assert list(fj.VsaCubicPolynomial(a=[1.0, 2.0, 3.0]).params[0]) == [1.0, 2.0, 3.0]
+    with pytest.raises(ValueError, match="b"):
+        fj.PalliExponential(b=-1.0)
+    with pytest.raises(ValueError, match="a2"):
+        fj.MiglioreQuadratic(a2=0.0)
+    with pytest.raises(ValueError, match=r"^a: expected shape \(3,\)"):
+        fj.VsaCubicPolynomial(a=[1.0, 2.0])
+
+
+@pytest.mark.parametrize("device", DEVICES, ids=lambda d: repr(d))
+def test_antagonistic_fl_with_each_device(
+    device: fj.PalliExponential | fj.MiglioreQuadratic | fj.VsaCubicPolynomial,
+) -> None:
+    arm = fj.Model.two_link()
+    law = fj.AntagonisticFl(arm, device, 0.05, 10.0, 5.0)
+    assert law.nv == 2 and law.devices == [device.name] * 2
+    qref = fj.Reference.sines([0.1, -0.2], 0.2, 0.5)
+    x = ([0.1, -0.15], [0.09, -0.14], [0.05, 0.0], [0.0, 0.02], [0.1, 0.12], [0.0, 0.01])
+    k0 = [device.stiffness(x[0][i] - x[1][i], x[4][i]) for i in range(2)]
+    kref = fj.Reference.constant(k0)
+    tau, tau_k, tau_a, tau_b = law.compute(*x, qref.sample(0.3), k_d=kref.sample(0.3))
+    for v in (tau, tau_k, tau_a, tau_b):
+        assert v.shape == (2,) and np.all(np.isfinite(v))
+    np.testing.assert_allclose(tau_a, (tau_k + tau) / 2, rtol=1e-12)
+    np.testing.assert_allclose(tau_b, (tau_k - tau) / 2, rtol=1e-12)
+    assert law.stiffness is not None and law.new_input is not None
+    np.testing.assert_allclose(law.stiffness, k0, rtol=1e-12)
+    # the inner law with the outer loop's new inputs gives the same torques
+    v_q, v_k = law.new_input
+    again = law.compute_with_input(*x, v_q, v_k)
+    for a, b in zip(again, (tau, tau_k, tau_a, tau_b)):
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12)
+    # five-array form of the reference
+    qs, ks = qref.sample(0.3), kref.sample(0.3)
+    five = law.compute(*x, qs[0], qs[1], qs[2], qs[3], qs[4], ks[0], ks[1], ks[2])
+    for a, b in zip(five, (tau, tau_k, tau_a, tau_b)):
+        np.testing.assert_array_equal(a, b)
+    qm = law.decoupling_matrix(*x)
+    assert qm.shape == (4, 4) and np.all(np.isfinite(qm))
+    assert abs(np.linalg.det(qm)) > 0.0
+    with pytest.raises(ValueError, match=r"^p: expected shape \(2,\), got \(1,\)$"):
+        law.compute_with_input(x[0], [0.0], *x[2:], v_q, v_k)
+
+
+def test_antagonistic_fl_mixed_devices_and_errors() -> None:
+    arm = fj.Model.two_link()
+    law = fj.AntagonisticFl(arm, [fj.PalliExponential(), fj.MiglioreQuadratic()], [0.05, 0.06], 10.0, 5.0)
+    assert law.devices == [fj.PalliExponential().name, fj.MiglioreQuadratic().name]
+    with pytest.raises(ValueError, match="2 devices"):
+        fj.AntagonisticFl(arm, [fj.PalliExponential()], 0.05, 10.0, 5.0)
+    with pytest.raises(TypeError, match="device"):
+        fj.AntagonisticFl(arm, fj.Cubic(1.0, 1.0), 0.05, 10.0, 5.0)  # type: ignore[arg-type]
+    # Migliore: k = (a1 s + a2) <= 0 for s <= -a2/a1: singular
+    mig = fj.AntagonisticFl(LINK, fj.MiglioreQuadratic(), 0.05, 10.0, 5.0)
+    with pytest.raises(fj.SingularError):
+        mig.compute_with_input([0.0], [0.0], [0.0], [0.0], [-1.0], [0.0], [0.0], [0.0])
+    assert fj.AntagonisticFl.ps_from_motors(0.3, 0.1) == pytest.approx((0.1, 0.4))
+    assert fj.AntagonisticFl.motors_from_ps(0.1, 0.4) == pytest.approx((0.3, 0.1))
+    assert fj.AntagonisticFl.motor_torques(1.0, 3.0) == (2.0, 1.0)
+
+
+def test_dynamic_extension() -> None:
+    ext = fj.DynamicExtension([100.0, 200.0], [1.0, 0.0])
+    assert ext.nv == 2
+    ext.step([2.0, -4.0], 0.5)
+    np.testing.assert_allclose(ext.tau_k, [100.0 + 0.5 + 0.25, 200.0 - 0.5])
+    np.testing.assert_allclose(ext.dtau_k, [2.0, -2.0])
+    zero = fj.DynamicExtension([1.0])
+    np.testing.assert_array_equal(zero.dtau_k, [0.0])
+    with pytest.raises(ValueError, match=r"^u_k: expected shape \(2,\)"):
+        ext.step([1.0], 0.1)
+    with pytest.raises(ValueError, match="dt"):
+        ext.step([1.0, 1.0], float("nan"))

@@ -257,3 +257,34 @@ def test_papers_checks_hold(name: str) -> None:
         sigma_t0 = r["twin_stiffness"][:, :nv] + r["twin_stiffness"][:, nv:]
         assert float(np.max(np.abs(sigma_t - sigma_t0))) < 1e-6
         assert float(np.ptp(sigma_t)) > 1.0  # the stiffness does vary (Fig. 7b)
+
+
+def test_mcap_options(tmp_path: Path) -> None:
+    o = fj.McapOptions()
+    assert (o.chunk_size, o.flush_interval, o.flush_every) == (32768, 0.1, None)
+    assert (o.compression, o.joint_states, o.sync_on_finish) == ("zstd", True, True)
+    opts = fj.McapOptions(
+        chunk_size=4096,
+        flush_interval=None,
+        flush_every=100,
+        compression="none",
+        joint_states=False,
+        sync_on_finish=False,
+    )
+    assert "compression='none'" in repr(opts) and "flush_interval=None" in repr(opts)
+    path = tmp_path / "opts.mcap"
+    r = fj.simulate("elastic-cancel", duration=0.2, mcap=path, mcap_options=opts)
+    back = fj.read_mcap(path)
+    np.testing.assert_array_equal(back["q"], r["q"])
+    assert "/joint_states" not in back["topics"]
+    lz4 = tmp_path / "lz4.mcap"
+    fj.simulate("elastic-cancel", duration=0.1, mcap=lz4, mcap_options=fj.McapOptions(compression="lz4"))
+    assert "/joint_states" in fj.read_mcap(lz4)["topics"]
+    with pytest.raises(ValueError, match="compression"):
+        fj.McapOptions(compression="gzip")
+    with pytest.raises(ValueError, match="chunk_size"):
+        fj.McapOptions(chunk_size=0)
+    with pytest.raises(ValueError, match="flush_interval"):
+        fj.McapOptions(flush_interval=-1.0)
+    with pytest.raises(ValueError, match="mcap_options"):
+        fj.simulate("elastic-cancel", duration=0.1, mcap_options=opts)
