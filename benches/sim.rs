@@ -1,7 +1,8 @@
 //! Criterion benchmark of one simulation step: `sim_step/panda_elastic_fl` — one RK4 step
 //! (dt = 1e-4 s) of the 7-DoF Panda arm with elastic joints (K = 5000, B = 0.5) under feedback
 //! linearization sampled at 1 kHz, as in the `panda-elastic-fl` scenario (so the controller
-//! runs on one step in ten; the plant's forward dynamics on all four RK4 stages).
+//! runs on one step in ten; the plant's forward dynamics on all four RK4 stages);
+//! `sim_step/setup_panda_fl` — the same step through the Setup path.
 #![allow(
     missing_docs,
     clippy::unwrap_used,
@@ -47,6 +48,18 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("sim_step");
     group.bench_function("panda_elastic_fl", |b| {
         b.iter(|| {
+            sim.step().unwrap();
+            black_box(sim.state());
+        })
+    });
+    // The same closed loop through the Setup path (boxed plant and controller).
+    let mut setup =
+        flex_sim::Setup::from_toml_str(flex_sim::scenarios::PANDA_ELASTIC_FL_SETUP).unwrap();
+    setup.run.duration = Some(1.0);
+    let mut experiment = setup.build().unwrap();
+    group.bench_function("setup_panda_fl", |b| {
+        b.iter(|| {
+            let sim = experiment.sim_mut();
             sim.step().unwrap();
             black_box(sim.state());
         })

@@ -13,7 +13,8 @@
 //! - [`controllers`]: `ElasticDrives` and the controller classes (flex-ctrl);
 //! - [`plants`]: `ElasticPlant`, `NonlinearPlant`, `AntagonisticPlant`,
 //!   `VariableStiffnessPlant` (flex-sim);
-//! - [`sim`]: `simulate`, `McapOptions`, `scenarios`, `read_mcap` (flex-sim).
+//! - [`sim`]: `simulate`, `McapOptions`, `scenarios`, `read_mcap` (flex-sim);
+//! - [`simulation`]: `Simulation`, `run_setup` (general simulations, flex-sim's Setup).
 #![allow(missing_docs)]
 
 use pyo3::prelude::*;
@@ -25,6 +26,7 @@ mod errors;
 mod plants;
 mod reference;
 mod sim;
+mod simulation;
 mod transmissions;
 mod wrapped;
 
@@ -39,5 +41,6 @@ fn _flexjoint(m: &Bound<'_, PyModule>) -> PyResult<()> {
     controllers::register(m)?;
     plants::register(m)?;
     sim::register(m)?;
+    simulation::register(m)?;
     Ok(())
 }

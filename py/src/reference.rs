@@ -31,7 +31,6 @@ pub struct PyReference {
 
 impl PyReference {
     /// The Rust trajectory (for Rust code that runs it, e.g. a simulation).
-    #[allow(dead_code)]
     pub(crate) fn trajectory(&self) -> &ReferenceTrajectory {
         &self.inner
     }

@@ -49,7 +49,7 @@ fn put_channel(
 }
 
 /// The result dict shared by `simulate` and `read_mcap`.
-fn result_dict<'py, 'a>(
+pub(crate) fn result_dict<'py, 'a>(
     py: Python<'py>,
     meta: Option<&Meta>,
     channel: &dyn Fn(Channel) -> &'a ChannelLog,
@@ -73,7 +73,7 @@ fn result_dict<'py, 'a>(
     Ok(out)
 }
 
-fn summary_dict<'py>(py: Python<'py>, s: &Summary) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn summary_dict<'py>(py: Python<'py>, s: &Summary) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("scenario", &s.scenario)?;
     d.set_item("check", s.check)?;
@@ -116,11 +116,11 @@ fn control_mode(
 
 /// What the worker hands back: the run's result, the sinks' `finish` result, the in-memory
 /// log and a Python exception raised by a signal handler during the run.
-struct Outcome {
-    run: Result<Summary, SimError>,
-    finish: Result<(), SimError>,
-    memory: MemorySink,
-    interrupt: Option<PyErr>,
+pub(crate) struct Outcome {
+    pub(crate) run: Result<Summary, SimError>,
+    pub(crate) finish: Result<(), SimError>,
+    pub(crate) memory: MemorySink,
+    pub(crate) interrupt: Option<PyErr>,
 }
 
 /// The options of the MCAP writer of `simulate(..., mcap=path)` (flex-sim `McapOptions`).
@@ -255,6 +255,18 @@ fn run_scenario(
     options: &RunOptions,
     mcap: Option<(&std::path::Path, McapOptions)>,
 ) -> Outcome {
+    run_logged(mcap, |sink, progress| {
+        scenario::run(name, options, sink, progress)
+    })
+}
+
+/// Runs `f` with a sink that keeps every record in memory (and also writes the MCAP file
+/// `mcap` with its options when given), a progress callback that stops the run on a
+/// pending Python signal (Ctrl-C), and the sinks finished whatever happened.
+pub(crate) fn run_logged<F>(mcap: Option<(&std::path::Path, McapOptions)>, f: F) -> Outcome
+where
+    F: FnOnce(&mut dyn Sink, flex_sim::scenarios::Progress<'_>) -> Result<Summary, SimError>,
+{
     let mut interrupt: Option<PyErr> = None;
     let mut last_check = Instant::now();
     let mut progress = |t: f64, _t_end: f64| -> flex_sim::Result<()> {
@@ -270,14 +282,14 @@ fn run_scenario(
     let mut memory = MemorySink::new();
     let (run, finish) = match mcap {
         None => {
-            let run = scenario::run(name, options, &mut memory, &mut progress);
+            let run = f(&mut memory, &mut progress);
             (run, memory.finish())
         }
         Some((path, mcap_options)) => match McapSink::create(path, mcap_options) {
             Err(e) => (Err(e), Ok(())),
             Ok(file) => {
                 let mut tee = TeeSink::new(&mut memory, file);
-                let run = scenario::run(name, options, &mut tee, &mut progress);
+                let run = f(&mut tee, &mut progress);
                 // Finish the file whatever happened, so that it keeps what was logged.
                 (run, tee.finish())
             }

@@ -29,6 +29,8 @@ def test_example_runs(script: Path, tmp_path: Path) -> None:
         timeout=600,
     )
     assert p.returncode == 0, f"{script.name} failed:\n{p.stdout}\n{p.stderr}"
+    if script.name == "own_robot.py":
+        assert (tmp_path / "ur10.mcap").is_file()
     if script.name == "simulate_and_plot.py":
         assert (tmp_path / "elastic-cancel.mcap").is_file()
         try:

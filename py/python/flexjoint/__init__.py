@@ -56,6 +56,8 @@ from ._flexjoint import (
     read_mcap,
     scenario_info,
     scenarios,
+    Simulation,
+    run_setup,
     simulate,
     solve_antagonistic,
     solve_antagonistic_full,
@@ -104,6 +106,8 @@ __all__ = [
     "VariableStiffnessPlant",
     # simulator
     "simulate",
+    "Simulation",
+    "run_setup",
     "McapOptions",
     "scenarios",
     "scenario_info",

@@ -56,6 +56,8 @@ __all__ = [
     "VariableStiffnessPlant",
     "McapOptions",
     "simulate",
+    "Simulation",
+    "run_setup",
     "scenarios",
     "scenario_info",
     "read_mcap",
@@ -1540,3 +1542,51 @@ def read_mcap(path: str | PathLike[str], lenient: bool = False) -> _Result:
     truncated file (a crashed run); otherwise a damaged file raises ``FlexError``. A missing
     file raises ``FileNotFoundError``.
     """
+
+# ----- general simulations -----------------------------------------------------------------
+
+@final
+class Simulation:
+    """A closed-loop simulation of an elastic-joint robot: the plant of ``model`` with
+    ``drives`` (model (1-2) of 000_daacad520e10b47d.txt), ``controller`` (any flexjoint
+    elastic-joint law, run in Rust; or a Python callable ``(t, q, theta, dq, dtheta) -> tau``),
+    an optional ``reference`` (given to tracking laws and used for the tracking error), an
+    initial state ``x0 = (q, theta, dq, dtheta)`` (default: at rest at the gravity
+    equilibrium of the reference's start, or of q = 0), an optional link-side
+    ``disturbance`` torque (a ``Reference``; its value is used)."""
+
+    def __new__(
+        cls,
+        model: Model,
+        drives: ElasticDrives,
+        controller: Any,
+        reference: Reference | None = None,
+        x0: npt.ArrayLike | None = None,
+        dt: float = 1e-4,
+        mode: str = "continuous",
+        control_period: float | None = None,
+        disturbance: Reference | None = None,
+    ) -> Simulation: ...
+    def run(self, duration: float, mcap: str | PathLike[str] | None = None) -> _Result:
+        """Runs for ``duration`` seconds from the current state; returns the same dict as
+        ``simulate`` (``summary`` has max_tracking_error and final_tracking_error when there
+        is a reference)."""
+    def step(self) -> None:
+        """One RK4 step (dt)."""
+    @property
+    def t(self) -> float:
+        """Current simulated time [s]."""
+    @property
+    def state(self) -> npt.NDArray[np.float64]:
+        """Current state (q, theta, dq, dtheta), shape (4 nv,)."""
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def reset(self, x0: npt.ArrayLike | None = None) -> None:
+        """Restarts at t = 0 in ``x0`` (default: the initial state)."""
+
+def run_setup(
+    setup: dict[str, Any] | str | PathLike[str], mcap: str | PathLike[str] | None = None
+) -> _Result:
+    """Runs a Setup (a dict, or the path of a TOML file; schema in examples/setups/README.md)
+    and returns the same dict as ``simulate``."""

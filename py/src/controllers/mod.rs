@@ -248,8 +248,8 @@ macro_rules! controller_class {
 
 mod devices;
 mod drives;
-mod elastic;
-mod flexible;
+pub(crate) mod elastic;
+pub(crate) mod flexible;
 mod variable_stiffness;
 
 use devices::*;

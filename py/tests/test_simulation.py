@@ -1,0 +1,131 @@
+"""fj.Simulation and fj.run_setup: general simulations of your robot from Python."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flexjoint as fj
+
+ROOT = Path(__file__).resolve().parents[2]
+PANDA_SETUP = ROOT / "crates" / "flex-sim" / "setups" / "panda-elastic-fl.toml"
+
+
+def panda_dict(duration: float) -> dict[str, object]:
+    return {
+        "name": "panda-elastic-fl",
+        "robot": {"model": "panda_arm"},
+        "drives": {"b": 0.5, "k": 5000.0},
+        "controller": {"kind": "feedback_linearization", "poles": 20.0},
+        "reference": {
+            "kind": "sines",
+            "offset": [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8],
+            "amplitude": 0.3,
+            "frequency": 0.25,
+            "phase": [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+        },
+        "initial": {"from": "reference"},
+        "run": {
+            "duration": duration,
+            "dt": 1e-4,
+            "mode": "sampled",
+            "control_period": 1e-3,
+            "transient": 0.5,
+        },
+    }
+
+
+def test_the_panda_setup_gives_the_scenario_figures_from_python_and_the_cli() -> None:
+    scenario = fj.simulate("panda-elastic-fl", duration=1.0)["summary"]["value"]
+    from_dict = fj.run_setup(panda_dict(1.0))["summary"]
+    assert from_dict["max_tracking_error"] == scenario
+    assert "final_tracking_error" in from_dict
+    # The file gives the same run (its duration is 5 s: compare at the scenario's default).
+    full = fj.simulate("panda-elastic-fl")["summary"]["value"]
+    assert fj.run_setup(str(PANDA_SETUP))["summary"]["max_tracking_error"] == full
+
+
+def test_a_python_callable_equals_the_same_law_as_a_rust_object() -> None:
+    model = fj.Model.ur5()
+    drives = fj.ElasticDrives.uniform(6, 0.5, 5000.0)
+    start = [0.1, -1.2, 1.0, -0.4, 0.3, 0.0]
+    ref = fj.Reference.rest_to_rest(start, [0.4, -1.0, 1.3, -0.6, 0.5, 0.2], 1.0)
+    law = fj.FeedbackLinearization(model, drives, lam=10.0)
+    rust = fj.Simulation(model, drives, law, reference=ref, mode="sampled", control_period=1e-3)
+    twin = fj.FeedbackLinearization(model, drives, lam=10.0)  # a second, independent law
+
+    def python_law(t: float, q: np.ndarray, th: np.ndarray, dq: np.ndarray, dth: np.ndarray) -> np.ndarray:
+        return twin.compute(q, th, dq, dth, ref.sample(t))
+
+    py = fj.Simulation(model, drives, python_law, reference=ref, mode="sampled", control_period=1e-3)
+    a, b = rust.run(1.5), py.run(1.5)
+    assert np.abs(a["q"] - b["q"]).max() < 1e-12
+    assert np.abs(a["tau"] - b["tau"]).max() < 1e-9
+    assert a["summary"]["max_tracking_error"] == b["summary"]["max_tracking_error"]
+    assert "ref_q" in a
+
+
+def test_stepping_by_hand_and_reset() -> None:
+    model = fj.Model.single_link()
+    drives = fj.ElasticDrives(50.0, 100.0, 0.1, 1.0)
+    sim = fj.Simulation(model, drives, fj.GravityCancellation(model, drives))
+    assert sim.t == 0.0 and sim.state.shape == (4,)
+    x0 = sim.state.copy()
+    for _ in range(10):
+        sim.step()
+    assert abs(sim.t - 1e-3) < 1e-15
+    # τ₀ = 0 and at rest at the equilibrium: the link stays put (gravity is cancelled).
+    assert np.abs(sim.state - x0).max() < 1e-12
+    sim.reset([0.1, 0.2, 0.0, 0.0])
+    assert sim.t == 0.0 and sim.state[0] == 0.1
+    with pytest.raises(ValueError, match="x0"):
+        sim.reset([0.0, 0.0])
+
+
+def test_a_python_exception_in_the_controller_comes_back() -> None:
+    model = fj.Model.single_link()
+    drives = fj.ElasticDrives(50.0, 100.0)
+
+    def broken(t: float, *_: np.ndarray) -> np.ndarray:
+        raise KeyError("sensor offline")
+
+    sim = fj.Simulation(model, drives, broken)
+    with pytest.raises(KeyError, match="sensor offline"):
+        sim.run(0.01)
+
+
+def test_bad_simulations_and_setups_are_errors() -> None:
+    model = fj.Model.single_link()
+    drives = fj.ElasticDrives(50.0, 100.0)
+    with pytest.raises(TypeError, match="controller"):
+        fj.Simulation(model, drives, 3.0)
+    with pytest.raises(ValueError, match="mode"):
+        fj.Simulation(model, drives, fj.GravityCancellation(model, drives), mode="fast")
+    with pytest.raises(ValueError, match="reference"):
+        fj.Simulation(model, drives, fj.GravityCancellation(model, drives), reference=fj.Reference.constant([0.0, 0.0]))
+    bad = panda_dict(0.1)
+    bad["drives"] = {"b": 0.5, "k": [1.0, 2.0]}
+    with pytest.raises(ValueError, match=r"drives\.k"):
+        fj.run_setup(bad)
+    bad = panda_dict(0.1)
+    bad["controller"] = {"kind": "vsa_cancellation"}
+    with pytest.raises(ValueError, match=r"controller\.kind"):
+        fj.run_setup(bad)
+    bad = panda_dict(0.1)
+    bad["run"] = {"dt": 0.0}
+    with pytest.raises(ValueError, match=r"run\.dt"):
+        fj.run_setup(bad)
+    bad = panda_dict(0.1)
+    bad["robot"] = {"model": "panda_arm", "colour": "white"}
+    with pytest.raises(ValueError, match="colour"):
+        fj.run_setup(bad)
+
+
+def test_a_setup_run_writes_mcap_that_read_mcap_reads(tmp_path: Path) -> None:
+    out = tmp_path / "run.mcap"
+    res = fj.run_setup(panda_dict(0.2), mcap=str(out))
+    back = fj.read_mcap(str(out))
+    assert np.array_equal(back["q"], res["q"])
+    assert set(back["topics"]) >= {"/robot", "/reference", "/joint_states"}
