@@ -304,8 +304,10 @@ fn the_shipped_example_setups_run() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
-            let mut x = Experiment::from_file_with(&path, |s| s.run.duration = Some(0.3))
-                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let mut x = Experiment::from_file_with(&path, |s| {
+                s.run.duration = Some(s.run.duration.unwrap_or(3.0).min(3.0));
+            })
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             let s = x.run(&mut NullSink::new(), &mut quiet()).unwrap();
             assert!(
                 s.value.is_finite() && s.value < 1e-6,
@@ -315,7 +317,7 @@ fn the_shipped_example_setups_run() {
             n += 1;
         }
     }
-    assert!(n >= 4, "one example per plant kind");
+    assert!(n >= 5, "one example per plant kind");
 }
 
 #[test]

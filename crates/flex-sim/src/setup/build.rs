@@ -9,17 +9,19 @@ use flex_ctrl::{
     ElasticDrives, ElasticLaw, FeedbackLinearization, Feedforward, FlGains, GravityCancellation,
     Linear, LinearTracking, MotorPd, NonlinearCancellation, NonlinearJoints, PdConstantGravity,
     PdGains, PdOnlineGravity, PdQuasiStatic, ReferenceSample, ReferenceTrajectory,
-    SharedTransmission, Trajectory, VsaCancellation, VsaJoints,
+    SharedTransmission, Trajectory, VariableStiffnessFl, VsaCancellation, VsaJoints,
 };
 use flex_dyn::Model;
 
 use super::parts::{
-    Kind, at, bad, elastic_drives, kind_of, load_robot, merged, motor_params, optional, per_joint,
-    positive, profile, profile_end, reject, required, transmissions,
+    Kind, Stiffness, at, bad, elastic_drives, kind_of, load_robot, merged, motor_params, optional,
+    per_joint, positive, profile, profile_end, reject, required, stiffness_dynamics, transmissions,
 };
 use super::spec::{ControllerSpec, Setup, Values};
 use crate::error::{Result, SimError};
-use crate::laws::{AntagonisticLawController, LawController, SignalController, TrajectoryLog};
+use crate::laws::{
+    AntagonisticLawController, LawController, SignalController, TrajectoryLog, VsLawController,
+};
 use crate::plants::{AntagonisticPlant, ElasticPlant, JointPlant, NonlinearPlant, Springs};
 use crate::rk4::{ControlMode, Controller, Plant, Sim, steps_for};
 use crate::scenarios::{Summary, static_motor_positions};
@@ -391,6 +393,29 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
                     n,
                 )?)
             }
+            Kind::VariableStiffness => {
+                let b = per_joint(
+                    "drives.b",
+                    required("drives.b", setup.drives.b.as_ref())?,
+                    n,
+                )?;
+                let stiffness: crate::plants::StiffnessModel =
+                    match stiffness_dynamics("drives", &setup.drives, n)? {
+                        Stiffness::Direct => Box::new(flex_ctrl::DirectStiffness),
+                        Stiffness::Gain(g) => Box::new(g),
+                    };
+                if setup.disturbance.is_some() {
+                    return Err(bad(
+                        "disturbance",
+                        "not available on the variable-stiffness plant",
+                    ));
+                }
+                Box::new(crate::plants::VariableStiffnessPlant::new(
+                    plant_model,
+                    &b,
+                    stiffness,
+                )?)
+            }
             Kind::AntagonisticLinear => {
                 let m = setup.drives.motors.unwrap_or(2);
                 let k = per_joint(
@@ -509,6 +534,61 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
             }
             Box::new(lc)
         }
+        Kind::VariableStiffness => {
+            expect_kind(c, &["variable_stiffness_fl"], "variable_stiffness")?;
+            let b = per_joint(
+                "controller.drives.b",
+                required("controller.drives.b", ctrl_drives.b.as_ref())?,
+                n,
+            )?;
+            let lam = positive(
+                "controller.poles",
+                *required("controller.poles", c.poles.as_ref())?,
+            )?;
+            let mu = positive(
+                "controller.stiffness_poles",
+                c.stiffness_poles.unwrap_or(lam),
+            )?;
+            let gains = at("controller", flex_ctrl::VsGains::from_poles(n, lam, mu))?;
+            let Some(r) = reference.clone() else {
+                return Err(bad(
+                    "reference",
+                    "variable_stiffness_fl tracks a reference: give [reference]",
+                ));
+            };
+            let k_ref = profile(
+                "controller.stiffness_reference",
+                required(
+                    "controller.stiffness_reference",
+                    c.stiffness_reference.as_ref(),
+                )?,
+                n,
+                None,
+            )?;
+            match stiffness_dynamics("controller.drives", &ctrl_drives, n)? {
+                Stiffness::Direct => Box::new(VsLawController::new(
+                    at(
+                        "controller",
+                        VariableStiffnessFl::new(
+                            &ctrl_model,
+                            &b,
+                            flex_ctrl::DirectStiffness,
+                            &gains,
+                        ),
+                    )?,
+                    r,
+                    k_ref,
+                )?),
+                Stiffness::Gain(g) => Box::new(VsLawController::new(
+                    at(
+                        "controller",
+                        VariableStiffnessFl::new(&ctrl_model, &b, g, &gains),
+                    )?,
+                    r,
+                    k_ref,
+                )?),
+            }
+        }
         Kind::AntagonisticLinear => {
             expect_kind(
                 c,
@@ -545,7 +625,7 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
 
     // The initial state.
     let motors = match kind {
-        Kind::Elastic | Kind::Nonlinear => 1,
+        Kind::Elastic | Kind::Nonlinear | Kind::VariableStiffness => 1,
         Kind::Antagonistic | Kind::AntagonisticLinear => 2,
     };
     let x0 = initial_state(
@@ -559,6 +639,29 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
         motors,
         n,
     )?;
+    let x0 = if kind == Kind::VariableStiffness {
+        // (q, θ, q̇, θ̇, k, k̇): k from `initial.k` or the stiffness reference at t = 0, the
+        // motors at the static equilibrium θ = q + K⁻¹g(q) for that k, at rest.
+        let k0 = match (&init.k, &setup.controller.stiffness_reference) {
+            (Some(k), _) => per_joint("initial.k", k, n)?,
+            (None, Some(p)) => at(
+                "controller.stiffness_reference",
+                profile("controller.stiffness_reference", p, n, None)?.sample(0.0),
+            )?
+            .derivative(0)
+            .to_vec(),
+            (None, None) => return Err(bad("initial.k", "missing (no stiffness reference)")),
+        };
+        let theta = match &init.theta {
+            Some(t) => per_joint("initial.theta", t, n)?,
+            None => static_motor_positions(&plant_model, &q0, &k0)?,
+        };
+        let dq = optional("initial.dq", init.dq.as_ref(), n, 0.0)?;
+        let dtheta = optional("initial.dtheta", init.dtheta.as_ref(), n, 0.0)?;
+        [q0.clone(), theta, dq, dtheta, k0, vec![0.0; n]].concat()
+    } else {
+        x0
+    };
     if x0.len() != plant.state_dim() {
         return Err(bad(
             "initial",

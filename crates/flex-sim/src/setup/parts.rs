@@ -135,6 +135,7 @@ pub(super) enum Kind {
     Nonlinear,
     Antagonistic,
     AntagonisticLinear,
+    VariableStiffness,
 }
 
 pub(super) fn kind_of(spec: &DrivesSpec) -> Result<Kind> {
@@ -143,11 +144,12 @@ pub(super) fn kind_of(spec: &DrivesSpec) -> Result<Kind> {
         Some("nonlinear") => Ok(Kind::Nonlinear),
         Some("antagonistic") => Ok(Kind::Antagonistic),
         Some("antagonistic_linear") => Ok(Kind::AntagonisticLinear),
+        Some("variable_stiffness") => Ok(Kind::VariableStiffness),
         Some(other) => Err(bad(
             "drives.kind",
             format!(
                 "unknown plant kind `{other}` (elastic, nonlinear, antagonistic, \
-                 antagonistic_linear)"
+                 antagonistic_linear, variable_stiffness)"
             ),
         )),
     }
@@ -176,6 +178,11 @@ pub(super) fn merged(plant: &DrivesSpec, own: Option<&DrivesSpec>) -> Result<Dri
             .clone()
             .or_else(|| plant.transmission.clone()),
         motors: own.motors.or(plant.motors),
+        stiffness_model: own
+            .stiffness_model
+            .clone()
+            .or_else(|| plant.stiffness_model.clone()),
+        gamma: own.gamma.clone().or_else(|| plant.gamma.clone()),
     })
 }
 
@@ -293,7 +300,9 @@ pub(super) fn reject(p: &str, kind: Kind, spec: &DrivesSpec) -> Result<()> {
     match kind {
         Kind::Elastic => {
             has(spec.transmission.is_some(), "transmission")?;
-            has(spec.motors.is_some(), "motors")
+            has(spec.motors.is_some(), "motors")?;
+            has(spec.stiffness_model.is_some(), "stiffness_model")?;
+            has(spec.gamma.is_some(), "gamma")
         }
         Kind::Nonlinear | Kind::Antagonistic => {
             has(spec.k.is_some(), "k")?;
@@ -303,6 +312,14 @@ pub(super) fn reject(p: &str, kind: Kind, spec: &DrivesSpec) -> Result<()> {
         Kind::AntagonisticLinear => {
             has(spec.transmission.is_some(), "transmission")?;
             has(spec.file.is_some(), "file")
+        }
+        Kind::VariableStiffness => {
+            has(spec.transmission.is_some(), "transmission")?;
+            has(spec.k.is_some(), "k")?;
+            has(spec.file.is_some(), "file")?;
+            has(spec.d_q.is_some(), "d_q")?;
+            has(spec.d_theta.is_some(), "d_theta")?;
+            has(spec.motors.is_some(), "motors")
         }
     }
 }
@@ -421,5 +438,40 @@ pub(super) fn profile_end(r: &ReferenceTrajectory) -> Option<f64> {
         ReferenceTrajectory::Waypoints(w) => w.parts().1.last().copied(),
         ReferenceTrajectory::Steps(s) => s.parts().1.last().copied(),
         _ => None,
+    }
+}
+
+/// The stiffness dynamics of `variable_stiffness` drives (002 slides).
+#[derive(Debug, Clone)]
+pub(super) enum Stiffness {
+    /// k = τ_k with the dynamic extension τ̈_k = u_k (model 1).
+    Direct,
+    /// k̈ = γ τ_k (model 2).
+    Gain(flex_ctrl::ConstantGain),
+}
+
+/// The stiffness model of `variable_stiffness` drives: `direct` or `second_order` with γ.
+pub(super) fn stiffness_dynamics(p: &str, spec: &DrivesSpec, n: usize) -> Result<Stiffness> {
+    match spec.stiffness_model.as_deref() {
+        Some("direct") => {
+            if spec.gamma.is_some() {
+                return Err(bad(
+                    &format!("{p}.gamma"),
+                    "only for stiffness_model = \"second_order\"",
+                ));
+            }
+            Ok(Stiffness::Direct)
+        }
+        None | Some("second_order") => {
+            let gamma = optional(&format!("{p}.gamma"), spec.gamma.as_ref(), n, 1.0)?;
+            Ok(Stiffness::Gain(at(
+                &format!("{p}.gamma"),
+                flex_ctrl::ConstantGain::new(&gamma),
+            )?))
+        }
+        Some(other) => Err(bad(
+            &format!("{p}.stiffness_model"),
+            format!("expected \"direct\" or \"second_order\", got \"{other}\""),
+        )),
     }
 }

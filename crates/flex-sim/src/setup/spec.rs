@@ -141,7 +141,8 @@ pub enum TransmissionSpec {
 #[serde(deny_unknown_fields)]
 pub struct DrivesSpec {
     /// `elastic` (default; model (1–2)), `nonlinear` (22–23), `antagonistic` (VSA, (31–33)),
-    /// `antagonistic_linear` (constant-but-different stiffness, (44–46)).
+    /// `antagonistic_linear` (constant-but-different stiffness, (44–46)),
+    /// `variable_stiffness` (K = diag(k(t)), 002 slides).
     #[serde(default)]
     pub kind: Option<String>,
     /// A drives TOML file beside the URDF (elastic only; the keys below override it).
@@ -165,6 +166,13 @@ pub struct DrivesSpec {
     /// Motors per joint of `antagonistic_linear` joints (default 2).
     #[serde(default)]
     pub motors: Option<usize>,
+    /// `variable_stiffness`: the stiffness model of the 002 slides, `direct` (k = τ_k with
+    /// the dynamic extension τ̈_k = u_k) or `second_order` (k̈ = γ τ_k, default).
+    #[serde(default)]
+    pub stiffness_model: Option<String>,
+    /// `variable_stiffness`, `second_order`: the gains γ (per joint, default 1).
+    #[serde(default)]
+    pub gamma: Option<Values>,
 }
 
 /// The control law and what it believes.
@@ -185,6 +193,13 @@ pub struct ControllerSpec {
     /// Feedback linearization: explicit gains (K₀, K₁, K₂, K₃), each scalar or per joint.
     #[serde(default)]
     pub gains: Option<[Values; 4]>,
+    /// `variable_stiffness_fl`: the poles of the stiffness loop (both at −μ; default: `poles`).
+    #[serde(default)]
+    pub stiffness_poles: Option<f64>,
+    /// `variable_stiffness_fl`: the stiffness reference k_d(t) (a profile; its first three
+    /// derivatives are used).
+    #[serde(default)]
+    pub stiffness_reference: Option<ProfileSpec>,
     /// The set-point of a regulator (default: the reference's final value, or the initial q).
     #[serde(default)]
     pub target: Option<Values>,
@@ -283,6 +298,9 @@ pub struct InitialSpec {
     /// Motor velocities.
     #[serde(default)]
     pub dtheta: Option<Values>,
+    /// Joint stiffnesses (variable stiffness; default: the stiffness reference at t = 0).
+    #[serde(default)]
+    pub k: Option<Values>,
 }
 
 /// An extra point mass (or rigid body) at a link frame of the plant.
