@@ -180,6 +180,7 @@ fn simulate<'py>(
         dt,
         mode,
         log_period,
+        hold: None,
     };
     let name_owned = name.to_string();
     let outcome = py.detach(move || run_scenario(&name_owned, &options, mcap.as_deref()));

@@ -38,8 +38,8 @@ pub use plants::{
     VariableStiffnessPlant, without_gravity,
 };
 pub use rk4::{
-    ControlMode, Controller, FnController, Plant, ReferenceSignal, Rk4, RunStats, Sim, TwinSim,
-    ZeroController,
+    ControlMode, Controller, FnController, Hold, Plant, ReferenceSignal, Rk4, RunStats, Sim,
+    TwinSim, ZeroController,
 };
 pub use scenarios::{ElasticFeedback, RunOptions, SCENARIOS, ScenarioInfo, Summary};
 pub use sink::{

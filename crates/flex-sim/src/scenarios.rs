@@ -5,6 +5,10 @@
 //!
 //! Defaults: continuous control (controller evaluated at every RK4 stage) with dt = 1e-4 s,
 //! except `panda-elastic-fl` (sampled at 1 kHz); records logged every 1 ms of simulated time.
+//! In sampled mode the controllers' outputs are held with a zero-order hold, or with
+//! [`RunOptions::hold`] = [`Hold::Predictive`] at the midpoint state predicted by a copy of
+//! the simulated plant (the scenarios' controllers know the exact model); in the twin
+//! scenarios both the robot and its gravity-free twin are held that way.
 
 use std::f64::consts::PI;
 
@@ -20,7 +24,7 @@ use crate::laws::{LawController, SignalController, TrajectoryLog};
 use crate::plants::{ElasticPlant, without_gravity};
 
 mod flexible;
-use crate::rk4::{ControlMode, Controller, ReferenceSignal, Sim, TwinSim};
+use crate::rk4::{ControlMode, Controller, Hold, Plant, ReferenceSignal, Sim, TwinSim};
 use crate::sink::{Meta, Sink};
 
 /// A scenario's name, one-line description and defaults.
@@ -155,6 +159,12 @@ pub struct RunOptions {
     pub mode: Option<ControlMode>,
     /// Log period \[s\] of simulated time (default 1e-3, at least one step).
     pub log_period: Option<f64>,
+    /// How the sampled controllers' outputs are held (default [`Hold::ZeroOrder`]). With
+    /// [`Hold::Predictive`] every simulated system (robot and twin) gets a copy of its own
+    /// plant as predictor, the controllers' exact model; the trade-off is described at
+    /// [`Hold`]. [`Hold::Predictive`] with a continuous mode (given or the scenario's
+    /// default) is an `InvalidOption` error.
+    pub hold: Option<Hold>,
 }
 
 /// What a run produced: the check figure and the other figures of merit.
@@ -254,6 +264,7 @@ struct Config {
     duration: f64,
     dt: f64,
     mode: ControlMode,
+    hold: Hold,
     log_every: usize,
 }
 
@@ -277,6 +288,17 @@ impl Config {
             Some(period) => ControlMode::Sampled { period },
             None => ControlMode::Continuous,
         });
+        let hold = o.hold.unwrap_or_default();
+        if hold == Hold::Predictive && matches!(mode, ControlMode::Continuous) {
+            return Err(SimError::invalid_option(
+                "hold",
+                format!(
+                    "the predictive hold applies to the sampled mode only ({} runs in \
+                     continuous mode; give a sampled mode)",
+                    info.name
+                ),
+            ));
+        }
         let log_period = o.log_period.unwrap_or(1e-3);
         if !(log_period.is_finite() && log_period > 0.0) {
             return Err(SimError::invalid_option(
@@ -290,6 +312,7 @@ impl Config {
             duration,
             dt,
             mode,
+            hold,
             log_every,
         })
     }
@@ -335,9 +358,40 @@ where
     }
 }
 
+/// `sim` with the scenario's hold: with [`Hold::Predictive`], the predictor
+/// `predictor(sim.plant())` (the controller's model of the plant).
+fn with_hold<P, C, Q>(
+    cfg: &Config,
+    sim: Sim<P, C>,
+    predictor: impl FnOnce(&P) -> Result<Q>,
+) -> Result<Sim<P, C>>
+where
+    P: Plant,
+    C: Controller,
+    Q: Plant + Send + 'static,
+{
+    match cfg.hold {
+        Hold::ZeroOrder => Ok(sim),
+        Hold::Predictive => {
+            let q = predictor(sim.plant())?;
+            sim.with_predictive_hold(q)
+        }
+    }
+}
+
+/// A system of the scenario's dt, control mode and hold (its predictor: a copy of `plant`).
+fn scenario_sim<P, C>(cfg: &Config, plant: P, controller: C, x0: &[f64]) -> Result<Sim<P, C>>
+where
+    P: Plant + Clone + Send + 'static,
+    C: Controller,
+{
+    let sim = Sim::new(plant, controller, x0, cfg.dt, cfg.mode)?;
+    with_hold(cfg, sim, |p| Ok(p.clone()))
+}
+
 /// The gravity-loaded robot and its gravity-free twin, each a (plant, controller) pair,
-/// starting together from `x0` with the scenario's dt and control mode; `reference` is logged
-/// with the robot.
+/// starting together from `x0` with the scenario's dt, control mode and hold (each with a copy
+/// of its own plant as predictor); `reference` is logged with the robot.
 fn twin_pair<P1, C1, P2, C2>(
     cfg: &Config,
     robot: (P1, C1),
@@ -346,16 +400,16 @@ fn twin_pair<P1, C1, P2, C2>(
     reference: Option<Box<dyn ReferenceSignal + Send>>,
 ) -> Result<TwinSim<P1, C1, P2, C2>>
 where
-    P1: crate::rk4::Plant,
+    P1: Plant + Clone + Send + 'static,
     C1: Controller,
-    P2: crate::rk4::Plant,
+    P2: Plant + Clone + Send + 'static,
     C2: Controller,
 {
-    let mut robot = Sim::new(robot.0, robot.1, x0, cfg.dt, cfg.mode)?;
+    let mut robot = scenario_sim(cfg, robot.0, robot.1, x0)?;
     if let Some(r) = reference {
         robot = robot.with_reference(r);
     }
-    let twin = Sim::new(twin.0, twin.1, x0, cfg.dt, cfg.mode)?;
+    let twin = scenario_sim(cfg, twin.0, twin.1, x0)?;
     TwinSim::new(robot, twin)
 }
 
@@ -370,9 +424,9 @@ fn run_twin<P1, C1, P2, C2>(
     mut each: impl FnMut(f64, &[f64], &[f64]),
 ) -> Result<(f64, u64, f64)>
 where
-    P1: crate::rk4::Plant,
+    P1: Plant,
     C1: Controller,
-    P2: crate::rk4::Plant,
+    P2: Plant,
     C2: Controller,
 {
     let mut max_err = 0.0f64;
@@ -501,10 +555,14 @@ fn meta(cfg: &Config, model: &Model) -> Meta {
     } else {
         (1..=model.nv()).map(|i| format!("joint{i}")).collect()
     };
-    Meta::new(cfg.name, names)
+    let meta = Meta::new(cfg.name, names)
         .with_extra("dt", format!("{}", cfg.dt))
         .with_extra("mode", format!("{:?}", cfg.mode))
-        .with_extra("duration", format!("{}", cfg.duration))
+        .with_extra("duration", format!("{}", cfg.duration));
+    match cfg.mode {
+        ControlMode::Sampled { .. } => meta.with_extra("hold", cfg.hold.name()),
+        ControlMode::Continuous => meta,
+    }
 }
 
 /// Which regulator the robot runs in an `elastic-pd*` scenario.
@@ -634,14 +692,8 @@ fn tracking_run(
     let n = model.nv();
     let fl = FeedbackLinearization::new(model, drives, &FlGains::from_pole(n, lambda)?)?;
     let robot_ctrl = LawController::new(fl).with_reference(reference.clone())?;
-    let mut sim = Sim::new(
-        ElasticPlant::new(model, drives)?,
-        robot_ctrl,
-        &x0,
-        cfg.dt,
-        cfg.mode,
-    )?
-    .with_reference(Box::new(TrajectoryLog::new(reference.clone())));
+    let mut sim = scenario_sim(cfg, ElasticPlant::new(model, drives)?, robot_ctrl, &x0)?
+        .with_reference(Box::new(TrajectoryLog::new(reference.clone())));
     sink.begin(&meta(cfg, model))?;
     let mut r_err = flex_ctrl::ReferenceSample::new(n);
     let (mut initial, mut after, mut last_second) = (0.0f64, 0.0f64, 0.0f64);

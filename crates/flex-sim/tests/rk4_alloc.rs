@@ -1,5 +1,6 @@
-//! DESIGN §2.2: after construction, `step` allocates nothing — in both control modes — and
-//! neither does a run that logs to a [`NullSink`]. A counting global allocator proves it.
+//! DESIGN §2.2: after construction, `step` allocates nothing — in both control modes, and with
+//! the predictive hold of the sampled mode — and neither does a run that logs to a
+//! [`NullSink`]. A counting global allocator proves it.
 #![allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition
 #![allow(
     clippy::unwrap_used,
@@ -12,7 +13,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use flex_sim::{
-    ControlMode, Controller, NullSink, Plant, Result, SampleDims, SampleMut, Sim, TwinSim,
+    ControlMode, Controller, Hold, NullSink, Plant, Result, SampleDims, SampleMut, Sim, TwinSim,
 };
 
 struct Counting;
@@ -112,34 +113,44 @@ impl Controller for Pd {
     }
 }
 
-fn sim(mode: ControlMode, g: f64) -> Sim<TwoJointElastic, Pd> {
-    Sim::new(TwoJointElastic { g }, Pd, &[0.0; 8], 1e-3, mode).unwrap()
+fn sim(mode: ControlMode, hold: Hold, g: f64) -> Sim<TwoJointElastic, Pd> {
+    let s = Sim::new(TwoJointElastic { g }, Pd, &[0.0; 8], 1e-3, mode).unwrap();
+    match hold {
+        Hold::ZeroOrder => s,
+        // The controller's model: the plant itself.
+        Hold::Predictive => s.with_predictive_hold(TwoJointElastic { g }).unwrap(),
+    }
 }
 
 #[test]
 fn step_and_run_do_not_allocate() {
-    for mode in [
-        ControlMode::Continuous,
-        ControlMode::Sampled { period: 5e-3 },
+    for (mode, hold) in [
+        (ControlMode::Continuous, Hold::ZeroOrder),
+        (ControlMode::Sampled { period: 5e-3 }, Hold::ZeroOrder),
+        // 5 steps per period: the prediction (3 substeps) runs every 5th step.
+        (ControlMode::Sampled { period: 5e-3 }, Hold::Predictive),
+        (ControlMode::Sampled { period: 4e-3 }, Hold::Predictive),
     ] {
-        let mut s = sim(mode, 245.25);
+        let mode_hold = format!("{mode:?} {hold:?}");
+        let mut s = sim(mode, hold, 245.25);
+        assert_eq!(s.integrator().hold(), hold);
         s.step().unwrap(); // warm-up
         let n = allocations(|| {
             for _ in 0..1000 {
                 s.step().unwrap();
             }
         });
-        assert_eq!(n, 0, "step allocated {n} times in {mode:?}");
+        assert_eq!(n, 0, "step allocated {n} times in {mode_hold}");
         assert!(s.state().iter().all(|v| v.is_finite()));
 
         let mut sink = NullSink::new();
         let n = allocations(|| {
             s.run(0.5, 7, &mut sink).unwrap();
         });
-        assert_eq!(n, 0, "run with NullSink allocated {n} times in {mode:?}");
+        assert_eq!(n, 0, "run with NullSink allocated {n} times in {mode_hold}");
         assert!(sink.records() > 0);
 
-        let mut tw = TwinSim::new(sim(mode, 245.25), sim(mode, 0.0)).unwrap();
+        let mut tw = TwinSim::new(sim(mode, hold, 245.25), sim(mode, hold, 0.0)).unwrap();
         tw.step().unwrap();
         let n = allocations(|| {
             for _ in 0..500 {
@@ -147,7 +158,7 @@ fn step_and_run_do_not_allocate() {
             }
             tw.run(0.2, 3, &mut sink).unwrap();
         });
-        assert_eq!(n, 0, "twin step/run allocated {n} times in {mode:?}");
+        assert_eq!(n, 0, "twin step/run allocated {n} times in {mode_hold}");
     }
     // Sanity check of the counter itself.
     assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 16]))) >= 1);

@@ -3,8 +3,15 @@
 //! ```text
 //! flex-sim list
 //! flex-sim run NAME [--out FILE.mcap] [--duration S] [--dt S] [--mode continuous|sampled]
-//!                   [--control-period S]
+//!                   [--control-period S] [--hold zoh|predictive]
 //! ```
+//!
+//! `--hold` chooses how sampled control holds the controller's output over a control period:
+//! `zoh` (default) holds k(tₖ, xₖ), first order in the period T; `predictive` holds
+//! k(tₖ + T/2, x̂(tₖ + T/2)), x̂ predicted over T/2 by a copy of the simulated plant (the
+//! scenarios' controllers know the exact model), second order in T for one prediction per
+//! period (see `flex_sim::Hold`). `--hold predictive` needs the sampled mode (`--mode sampled`,
+//! `--control-period`, or a scenario sampled by default such as `panda-elastic-fl`).
 //!
 //! Prints a one-line summary with the scenario's check figure. Exit status: 0 on success,
 //! 1 on any error (unknown name, bad flag, controller error mid-run — the MCAP file keeps
@@ -18,7 +25,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use flex_sim::rk4::ControlMode;
+use flex_sim::rk4::{ControlMode, Hold};
 use flex_sim::scenarios::{self, RunOptions, SCENARIOS};
 use flex_sim::{McapOptions, McapSink, NullSink, Result, SimError, Sink};
 
@@ -56,6 +63,10 @@ enum Command {
         /// Control period [s] of the sampled mode (default: the scenario's, or 1e-3).
         #[arg(long, value_name = "S")]
         control_period: Option<f64>,
+        /// How sampled control holds the controller's output over a period (default zoh).
+        /// `predictive` needs the sampled mode.
+        #[arg(long, value_enum)]
+        hold: Option<HoldArg>,
     },
 }
 
@@ -63,6 +74,25 @@ enum Command {
 enum Mode {
     Continuous,
     Sampled,
+}
+
+/// `--hold` values.
+#[derive(Clone, Copy, ValueEnum)]
+enum HoldArg {
+    /// Zero-order hold of k(t_k, x_k): first order in the control period T.
+    Zoh,
+    /// Hold k(t_k + T/2, x^(t_k + T/2)), the state predicted half a period ahead by a copy of
+    /// the plant: second order in T, one prediction over T/2 per period.
+    Predictive,
+}
+
+impl From<HoldArg> for Hold {
+    fn from(h: HoldArg) -> Self {
+        match h {
+            HoldArg::Zoh => Hold::ZeroOrder,
+            HoldArg::Predictive => Hold::Predictive,
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -82,20 +112,22 @@ fn main() -> ExitCode {
             dt,
             mode,
             control_period,
+            hold,
         } => {
             let interrupted = Arc::new(AtomicBool::new(false));
             let flag = interrupted.clone();
             // If the handler cannot be installed the run still works; Ctrl-C then just kills it.
             let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-            match run(
+            let result = run_options(
                 &name,
-                out.as_deref(),
                 duration,
                 dt,
                 mode,
                 control_period,
-                &interrupted,
-            ) {
+                hold.map(Hold::from),
+            )
+            .and_then(|options| run(&name, out.as_deref(), &options, &interrupted));
+            match result {
                 Ok(summary) => {
                     println!("{summary}");
                     if summary.passed() {
@@ -117,15 +149,15 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(
+/// The run options of the command-line flags (`--control-period` alone selects sampled mode).
+fn run_options(
     name: &str,
-    out: Option<&std::path::Path>,
     duration: Option<f64>,
     dt: Option<f64>,
     mode: Option<Mode>,
     control_period: Option<f64>,
-    interrupted: &AtomicBool,
-) -> Result<scenarios::Summary> {
+    hold: Option<Hold>,
+) -> Result<RunOptions> {
     let info = scenarios::find(name)?;
     let mode = match (mode, control_period) {
         (Some(Mode::Continuous), Some(_)) => {
@@ -141,12 +173,21 @@ fn run(
         (None, Some(period)) => Some(ControlMode::Sampled { period }),
         (None, None) => None,
     };
-    let options = RunOptions {
+    Ok(RunOptions {
         duration,
         dt,
         mode,
         log_period: None,
-    };
+        hold,
+    })
+}
+
+fn run(
+    name: &str,
+    out: Option<&std::path::Path>,
+    options: &RunOptions,
+    interrupted: &AtomicBool,
+) -> Result<scenarios::Summary> {
     let mut mcap;
     let mut null = NullSink::new();
     let sink: &mut dyn Sink = match out {
@@ -171,7 +212,7 @@ fn run(
         }
         Ok(())
     };
-    let result = scenarios::run(name, &options, sink, &mut progress);
+    let result = scenarios::run(name, options, sink, &mut progress);
     if shown {
         eprintln!();
     }

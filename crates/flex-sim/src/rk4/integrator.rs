@@ -1,18 +1,31 @@
 //! The fixed-step RK4 integrator [`Rk4`] of a closed loop (scheme in the [module docs](super)).
 
-use super::{ControlMode, Controller, PERIOD_TOLERANCE, Plant};
+use super::{ControlMode, Controller, Hold, PERIOD_TOLERANCE, Plant};
 use crate::error::{Result, SimError, check_finite, check_len};
 
 /// Fixed-step classic RK4 integrator of a closed loop (module docs give the scheme).
 ///
-/// Owns its stage buffers (allocated in [`Rk4::new`]); [`Rk4::step`] allocates nothing. Time is
-/// computed as t₀ + k·dt from the step counter k, so it does not drift.
+/// Owns its stage buffers (allocated in [`Rk4::new`]); [`Rk4::step`] and
+/// [`Rk4::step_with_predictor`] allocate nothing. Time is computed as t₀ + k·dt from the step
+/// counter k, so it does not drift.
+///
+/// In sampled mode the held input is a zero-order hold by default; [`Rk4::set_hold`] selects
+/// the [`Hold::Predictive`] midpoint hold, which then needs the controller's model of the
+/// plant at every step ([`Rk4::step_with_predictor`]).
 #[derive(Debug, Clone)]
 pub struct Rk4 {
     dt: f64,
     mode: ControlMode,
     /// Steps per control period (1 in continuous mode).
     hold_steps: u64,
+    /// How the sampled input is held.
+    hold: Hold,
+    /// RK4 substeps of the prediction over half a period: ⌈hold_steps / 2⌉.
+    predict_steps: u64,
+    /// The predicted state x̂(tₖ + T/2) ([`Hold::Predictive`]).
+    xp: Vec<f64>,
+    /// Whether `u` holds an input computed since the last reset (the predictor's input).
+    u_known: bool,
     state_dim: usize,
     input_dim: usize,
     t0: f64,
@@ -49,6 +62,10 @@ impl Rk4 {
             dt,
             mode,
             hold_steps,
+            hold: Hold::ZeroOrder,
+            predict_steps: hold_steps.div_ceil(2),
+            xp: vec![0.0; state_dim],
+            u_known: false,
             state_dim,
             input_dim,
             t0: 0.0,
@@ -104,6 +121,33 @@ impl Rk4 {
         self.hold_steps
     }
 
+    /// How the sampled input is held ([`Hold::ZeroOrder`] unless [`Rk4::set_hold`] changed it).
+    pub fn hold(&self) -> Hold {
+        self.hold
+    }
+
+    /// Selects how the sampled input is held (the trade-off is described at [`Hold`]).
+    ///
+    /// With [`Hold::Predictive`] the integrator must be advanced with
+    /// [`Rk4::step_with_predictor`] (and the input read with
+    /// [`Rk4::current_input_with_predictor`]): [`Rk4::step`] and [`Rk4::current_input`] then
+    /// return `InvalidOption`, since there is no model to predict with. The new hold applies
+    /// from the next control instant on (the value held now stays until then).
+    ///
+    /// # Errors
+    /// `InvalidOption` for [`Hold::Predictive`] in [`ControlMode::Continuous`] (the
+    /// controller is evaluated at every RK4 stage there; there is nothing to hold).
+    pub fn set_hold(&mut self, hold: Hold) -> Result<()> {
+        if hold == Hold::Predictive && matches!(self.mode, ControlMode::Continuous) {
+            return Err(SimError::invalid_option(
+                "hold",
+                "the predictive hold applies to the sampled control mode only",
+            ));
+        }
+        self.hold = hold;
+        Ok(())
+    }
+
     /// Current simulated time tₖ = t₀ + k·dt \[s\].
     pub fn time(&self) -> f64 {
         self.t0 + self.steps as f64 * self.dt
@@ -119,6 +163,7 @@ impl Rk4 {
         self.t0 = t0;
         self.steps = 0;
         self.u_valid = false;
+        self.u_known = false;
     }
 
     /// Declares that the state was changed from outside: in continuous mode the cached input is
@@ -141,12 +186,35 @@ impl Rk4 {
     /// instant (sampled), or k(tₖ, xₖ) (continuous). Calls the controller only if that value is
     /// not known yet — at most once per control instant; the next [`Rk4::step`] reuses it as
     /// its first-stage input, so logging does not add controller calls.
+    ///
+    /// # Errors
+    /// `InvalidOption` with [`Hold::Predictive`] (use
+    /// [`Rk4::current_input_with_predictor`]); those of the controller.
     pub fn current_input<C: Controller + ?Sized>(
         &mut self,
         controller: &mut C,
         x: &[f64],
     ) -> Result<&[f64]> {
-        self.ensure_input(controller, x)?;
+        self.require_zero_order()?;
+        self.ensure_input(controller, None::<&mut dyn Plant>, x)?;
+        Ok(&self.u)
+    }
+
+    /// [`Rk4::current_input`] for either hold: with [`Hold::Predictive`], a new held value is
+    /// computed at the state `predictor` predicts half a period ahead (see [`Hold`]); with
+    /// [`Hold::ZeroOrder`] `predictor` is not used.
+    ///
+    /// # Errors
+    /// `DimensionMismatch` if `predictor` does not have the integrator's state and input
+    /// sizes; those of the predictor and the controller.
+    pub fn current_input_with_predictor<C: Controller + ?Sized, Q: Plant + ?Sized>(
+        &mut self,
+        controller: &mut C,
+        predictor: &mut Q,
+        x: &[f64],
+    ) -> Result<&[f64]> {
+        self.check_predictor(predictor)?;
+        self.ensure_input(controller, Some(predictor), x)?;
         Ok(&self.u)
     }
 
@@ -155,9 +223,33 @@ impl Rk4 {
         &self.u
     }
 
-    pub(super) fn ensure_input<C: Controller + ?Sized>(
+    /// `InvalidOption` unless the hold is [`Hold::ZeroOrder`] (for the calls without a
+    /// predictor).
+    fn require_zero_order(&self) -> Result<()> {
+        match self.hold {
+            Hold::ZeroOrder => Ok(()),
+            Hold::Predictive => Err(SimError::invalid_option(
+                "hold",
+                "the predictive hold needs the controller's model of the plant: use \
+                 Rk4::step_with_predictor / current_input_with_predictor (or \
+                 Sim::with_predictive_hold)",
+            )),
+        }
+    }
+
+    /// `DimensionMismatch` unless `predictor` has the integrator's state and input sizes.
+    pub(super) fn check_predictor<Q: Plant + ?Sized>(&self, predictor: &Q) -> Result<()> {
+        check_len("predictor state", self.state_dim, predictor.state_dim())?;
+        check_len("predictor input", self.input_dim, predictor.input_dim())
+    }
+
+    /// Computes the input of the current (tₖ, xₖ) unless it is known. With
+    /// [`Hold::Predictive`] in sampled mode, `predictor` must be `Some` (the callers check
+    /// it; `None` is an `InvalidOption` error here too).
+    pub(super) fn ensure_input<C: Controller + ?Sized, Q: Plant + ?Sized>(
         &mut self,
         controller: &mut C,
+        predictor: Option<&mut Q>,
         x: &[f64],
     ) -> Result<()> {
         if self.u_valid {
@@ -165,13 +257,98 @@ impl Rk4 {
         }
         check_len("state", self.state_dim, x.len())?;
         let t = self.time();
+        let predictive = match (self.hold, self.mode) {
+            (Hold::Predictive, ControlMode::Sampled { .. }) => true,
+            (Hold::ZeroOrder, _) | (Hold::Predictive, ControlMode::Continuous) => false,
+        };
+        if !predictive {
+            self.compute_input(controller, t, x)?;
+            self.u_valid = true;
+            self.u_known = true;
+            return Ok(());
+        }
+        let Some(predictor) = predictor else {
+            return self.require_zero_order();
+        };
+        if !self.u_known {
+            // No input held before this instant: drive the predictor with k(tₖ, xₖ).
+            self.compute_input(controller, t, x)?;
+            self.u_known = true;
+        }
+        let t_mid = self.predict(predictor, t, x)?;
+        // `u` is overwritten now: if the controller fails it is no longer a held input.
+        self.u_known = false;
+        let Rk4 { xp, u, .. } = self;
+        u.fill(0.0);
+        controller
+            .compute(t_mid, xp, u)
+            .map_err(|e| SimError::controller_failed_at(t_mid, e))?;
+        check_finite("controller output", t_mid, u)?;
+        self.u_valid = true;
+        self.u_known = true;
+        Ok(())
+    }
+
+    /// `u = k(t, x)`.
+    fn compute_input<C: Controller + ?Sized>(
+        &mut self,
+        controller: &mut C,
+        t: f64,
+        x: &[f64],
+    ) -> Result<()> {
         self.u.fill(0.0);
         controller
             .compute(t, x, &mut self.u)
             .map_err(|e| SimError::controller_failed_at(t, e))?;
-        check_finite("controller output", t, &self.u)?;
-        self.u_valid = true;
-        Ok(())
+        check_finite("controller output", t, &self.u)
+    }
+
+    /// x̂(t + T/2) into `xp`: ⌈m/2⌉ RK4 steps of the predictor from (t, x) with the input `u`
+    /// held. Returns t + T/2. Uses the stage buffers (they are scratch between steps).
+    fn predict<Q: Plant + ?Sized>(&mut self, predictor: &mut Q, t: f64, x: &[f64]) -> Result<f64> {
+        let half = 0.5 * self.hold_steps as f64 * self.dt;
+        let n = self.predict_steps.max(1);
+        let h = half / n as f64;
+        let Rk4 {
+            k1,
+            k2,
+            k3,
+            k4,
+            xs,
+            xp,
+            u,
+            ..
+        } = self;
+        xp.copy_from_slice(x);
+        for i in 0..n {
+            let ti = t + i as f64 * h;
+            let th = ti + 0.5 * h;
+            let t1 = ti + h;
+            predictor.derivative(ti, xp, u, k1)?;
+            check_finite("predictor state derivative", ti, k1)?;
+            axpy_to(xs, xp, 0.5 * h, k1);
+            predictor.derivative(th, xs, u, k2)?;
+            check_finite("predictor state derivative", th, k2)?;
+            axpy_to(xs, xp, 0.5 * h, k2);
+            predictor.derivative(th, xs, u, k3)?;
+            check_finite("predictor state derivative", th, k3)?;
+            axpy_to(xs, xp, h, k3);
+            predictor.derivative(t1, xs, u, k4)?;
+            check_finite("predictor state derivative", t1, k4)?;
+            let c = h / 6.0;
+            for ((((o, a), b), d), e) in xp
+                .iter_mut()
+                .zip(k1.iter())
+                .zip(k2.iter())
+                .zip(k3.iter())
+                .zip(k4.iter())
+            {
+                *o += c * (a + 2.0 * b + 2.0 * d + e);
+            }
+        }
+        let t_mid = t + half;
+        check_finite("predicted state", t_mid, xp)?;
+        Ok(t_mid)
     }
 
     /// Advances `x` from tₖ to tₖ₊₁ = tₖ + dt by one RK4 step. Allocates nothing.
@@ -179,15 +356,57 @@ impl Rk4 {
     /// On error `x` and the clock are left unchanged. Errors: `DimensionMismatch` if `x` is not
     /// of size `state_dim`; `NonFinite { t }` if the controller output (at the stage time), a
     /// stage derivative (at the stage time) or the new state (at tₖ₊₁) is NaN/inf; whatever the
-    /// plant or controller returns.
+    /// plant or controller returns; `InvalidOption` with [`Hold::Predictive`] (use
+    /// [`Rk4::step_with_predictor`]).
     pub fn step<P: Plant + ?Sized, C: Controller + ?Sized>(
         &mut self,
         plant: &mut P,
         controller: &mut C,
         x: &mut [f64],
     ) -> Result<()> {
+        self.require_zero_order()?;
+        self.step_inner(plant, None::<&mut dyn Plant>, controller, x)
+    }
+
+    /// [`Rk4::step`] for either hold: at a control instant with [`Hold::Predictive`] the new
+    /// held value is computed at the state `predictor` (the controller's model of `plant`)
+    /// predicts half a period ahead (see [`Hold`]); with [`Hold::ZeroOrder`] `predictor` is
+    /// not used. Allocates nothing.
+    ///
+    /// # Errors
+    /// Those of [`Rk4::step`] (but not the hold one); `DimensionMismatch` if `predictor` does
+    /// not have the integrator's state and input sizes; `NonFinite` for a non-finite predicted
+    /// state or predictor derivative; whatever the predictor returns.
+    pub fn step_with_predictor<P, Q, C>(
+        &mut self,
+        plant: &mut P,
+        predictor: &mut Q,
+        controller: &mut C,
+        x: &mut [f64],
+    ) -> Result<()>
+    where
+        P: Plant + ?Sized,
+        Q: Plant + ?Sized,
+        C: Controller + ?Sized,
+    {
+        self.check_predictor(predictor)?;
+        self.step_inner(plant, Some(predictor), controller, x)
+    }
+
+    fn step_inner<P, Q, C>(
+        &mut self,
+        plant: &mut P,
+        predictor: Option<&mut Q>,
+        controller: &mut C,
+        x: &mut [f64],
+    ) -> Result<()>
+    where
+        P: Plant + ?Sized,
+        Q: Plant + ?Sized,
+        C: Controller + ?Sized,
+    {
         check_len("state", self.state_dim, x.len())?;
-        self.ensure_input(controller, x)?;
+        self.ensure_input(controller, predictor, x)?;
         let t = self.time();
         let h = self.dt;
         let continuous = matches!(self.mode, ControlMode::Continuous);
@@ -301,6 +520,20 @@ fn stage<P: Plant + ?Sized, C: Controller + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn predictive_hold_is_for_the_sampled_mode() {
+        let mut c =
+            Rk4::new(1e-3, ControlMode::Continuous, 1, 1).unwrap_or_else(|_| unreachable!());
+        assert!(c.set_hold(Hold::Predictive).is_err());
+        assert_eq!(c.hold(), Hold::ZeroOrder);
+        assert!(c.set_hold(Hold::ZeroOrder).is_ok());
+        let mut s = Rk4::new(1e-3, ControlMode::Sampled { period: 5e-3 }, 1, 1)
+            .unwrap_or_else(|_| unreachable!());
+        assert!(s.set_hold(Hold::Predictive).is_ok());
+        assert_eq!(s.hold(), Hold::Predictive);
+        assert_eq!(s.predict_steps, 3);
+    }
 
     #[test]
     fn period_multiples() {

@@ -17,7 +17,9 @@
 //! In [`ControlMode::Continuous`] uᵢ = k(stage time, stage state): the closed loop
 //! ẋ = f(t, x, k(t, x)) is integrated with 4th-order accuracy, which is what makes the
 //! papers' q ≡ q₀ checkable to 1e-6 rad. In [`ControlMode::Sampled`] u₁ = … = u₄ is the value
-//! held (zero-order hold) since the last control instant.
+//! held since the last control instant: by default k(tₖ, xₖ) (zero-order hold), or with
+//! [`Hold::Predictive`] k(tₖ + T/2, x̂(tₖ + T/2)) at the state a predictor plant predicts half
+//! a period ahead (second order in the period T).
 
 use crate::error::Result;
 use crate::sink::{SampleDims, SampleMut};
@@ -165,13 +167,66 @@ pub enum ControlMode {
     /// At every RK4 stage, at the stage's (t, x): the closed loop is integrated as one smooth
     /// ODE (4th order). Used for the papers' exact-cancellation checks.
     Continuous,
-    /// Zero-order hold: the controller is evaluated at t₀ + j·`period` and its output held
-    /// while the plant is sub-stepped with dt. `period` must be a positive integer multiple of
-    /// dt within 1e-9 s. Used by `panda-elastic-fl` (1 kHz).
+    /// Sampled control: the controller is evaluated at t₀ + j·`period` and its output held
+    /// while the plant is sub-stepped with dt — a zero-order hold by default, or a
+    /// [`Hold::Predictive`] midpoint hold (see [`Rk4::set_hold`]). `period` must be a
+    /// positive integer multiple of dt within 1e-9 s. Used by `panda-elastic-fl` (1 kHz).
     Sampled {
         /// Control period \[s\].
         period: f64,
     },
+}
+
+/// How a sampled controller's output is held over a control period ([`ControlMode::Sampled`]).
+///
+/// With period T and control instants tₖ = t₀ + j·T:
+///
+/// * [`Hold::ZeroOrder`] (the default): uₖ = k(tₖ, xₖ), held over [tₖ, tₖ + T). A law that is
+///   exact in continuous time (the papers' cancellation and linearization laws) is then only
+///   first-order accurate in T: the loop sees the input of the start of the period all along.
+/// * [`Hold::Predictive`]: the law is evaluated at the middle of the period, at the state its
+///   own model predicts there. At tₖ a *predictor* plant (the controller's model of the robot,
+///   given to [`Sim::with_predictive_hold`] or [`Rk4::step_with_predictor`]) is integrated from
+///   (tₖ, xₖ) over T/2 with the input held since the previous instant, giving x̂(tₖ + T/2);
+///   then uₖ = k(tₖ + T/2, x̂(tₖ + T/2)) is held over [tₖ, tₖ + T). This is the midpoint rule
+///   for the held input, so the hold is second-order accurate in T.
+///
+/// The prediction is ⌈m/2⌉ classic RK4 steps of T/(2⌈m/2⌉) ≤ dt, m = T/dt the integration
+/// steps per period (so the prediction is as accurate and as stable as the simulation itself).
+/// At the first control instant after construction or [`Rk4::reset`] there is no previous
+/// input: the predictor is then driven by k(tₖ, xₖ) (one extra controller call).
+///
+/// Trade-off of [`Hold::Predictive`]:
+/// * cost: one prediction over T/2 per control period, i.e. about half the plant-derivative
+///   evaluations of a period more (the predictor's, 4 per RK4 substep), and no extra
+///   controller call after the first instant; allocation-free (buffers sized at construction);
+/// * accuracy: the error of a held exact law falls as T² instead of T (measured ratio ≈ 4
+///   when T is halved, against ≈ 2 for the zero-order hold);
+/// * it needs the controller's model of the plant. In the built-in scenarios the controllers
+///   know the exact model, so the predictor is a copy of the simulated plant. With a wrong
+///   model the predicted midpoint state x̂ is off by O(T·Δf) (Δf the model's error in ẋ), so
+///   the law is evaluated at a slightly wrong state: the result degrades gracefully towards
+///   (and, for gross model errors, possibly past) the zero-order hold, and the exactness of a
+///   cancellation law is lost anyway for the part of the dynamics the model gets wrong;
+/// * it only applies to [`ControlMode::Sampled`]: asking for it in continuous mode is an
+///   `InvalidOption` error (the controller already runs at every RK4 stage there).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub enum Hold {
+    /// Zero-order hold of k(tₖ, xₖ) (first order in the control period).
+    #[default]
+    ZeroOrder,
+    /// Midpoint hold of k(tₖ + T/2, x̂(tₖ + T/2)) with x̂ from a predictor plant (second order).
+    Predictive,
+}
+
+impl Hold {
+    /// The command-line / Python name: `"zoh"` or `"predictive"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Hold::ZeroOrder => "zoh",
+            Hold::Predictive => "predictive",
+        }
+    }
 }
 
 /// Tolerance \[s\] for "the control period is an integer multiple of dt".

@@ -1,7 +1,7 @@
 //! The run drivers: [`Sim`] (one plant, its controller, the state) and [`TwinSim`] (the
 //! gravity-loaded robot beside its gravity-free twin, DESIGN §5).
 
-use super::{ControlMode, Controller, Plant, ReferenceSignal, Rk4};
+use super::{ControlMode, Controller, Hold, Plant, ReferenceSignal, Rk4};
 use crate::error::{Result, SimError, check_finite, check_len};
 use crate::sink::{Channel, Sample, Sink};
 
@@ -120,6 +120,9 @@ pub struct RunStats {
 ///
 /// All buffers (integrator stages, the logged sample, the reference sample) are allocated in
 /// [`Sim::new`] / [`Sim::with_reference`]; [`Sim::step`] allocates nothing.
+///
+/// In sampled mode the controller's output is held with a zero-order hold unless
+/// [`Sim::with_predictive_hold`] gave the controller's model of the plant (see [`Hold`]).
 pub struct Sim<P, C> {
     plant: P,
     controller: C,
@@ -127,6 +130,8 @@ pub struct Sim<P, C> {
     rk4: Rk4,
     sample: Sample,
     reference: Option<(Box<dyn ReferenceSignal + Send>, Sample)>,
+    /// The controller's model of `plant`, set with the predictive hold only.
+    predictor: Option<Box<dyn Plant + Send>>,
 }
 
 impl<P: std::fmt::Debug, C: std::fmt::Debug> std::fmt::Debug for Sim<P, C> {
@@ -137,6 +142,7 @@ impl<P: std::fmt::Debug, C: std::fmt::Debug> std::fmt::Debug for Sim<P, C> {
             .field("x", &self.x)
             .field("rk4", &self.rk4)
             .field("has_reference", &self.reference.is_some())
+            .field("hold", &self.rk4.hold())
             .finish()
     }
 }
@@ -157,7 +163,37 @@ impl<P: Plant, C: Controller> Sim<P, C> {
             rk4,
             sample,
             reference: None,
+            predictor: None,
         })
+    }
+
+    /// Switches the sampled mode to the [`Hold::Predictive`] midpoint hold: at every control
+    /// instant tₖ, `predictor` — the controller's model of the plant (a copy of the plant
+    /// when the controller knows the exact model) — is integrated over half a control period
+    /// T/2 with the input held since the previous instant, and the controller is evaluated at
+    /// (tₖ + T/2, x̂(tₖ + T/2)); that value is held over [tₖ, tₖ + T). Second order in T
+    /// instead of first, for one prediction over T/2 per period; a wrong model moves the
+    /// evaluation point by O(T·model error). [`Hold`] gives the details and the trade-off.
+    ///
+    /// The predictor is integrated from the simulated state at every control instant, so it
+    /// carries no state of its own between instants; it must not allocate in
+    /// [`Plant::derivative`] (the step stays allocation-free).
+    ///
+    /// # Errors
+    /// `InvalidOption` in [`ControlMode::Continuous`] (there the controller already runs at
+    /// every RK4 stage); `DimensionMismatch` unless `predictor` has the plant's state and
+    /// input sizes.
+    pub fn with_predictive_hold<Q: Plant + Send + 'static>(mut self, predictor: Q) -> Result<Self> {
+        self.rk4.check_predictor(&predictor)?;
+        self.rk4.set_hold(Hold::Predictive)?;
+        self.predictor = Some(Box::new(predictor));
+        Ok(self)
+    }
+
+    /// The predictor of the [`Hold::Predictive`] hold (None with the zero-order hold), e.g.
+    /// to update the controller's model of the plant between steps.
+    pub fn predictor_mut(&mut self) -> Option<&mut (dyn Plant + Send + 'static)> {
+        self.predictor.as_deref_mut()
     }
 
     /// Attaches a reference signal, logged on [`Channel::Reference`] at every logged step.
@@ -178,8 +214,17 @@ impl<P: Plant, C: Controller> Sim<P, C> {
 
     /// One RK4 step (allocation-free).
     pub fn step(&mut self) -> Result<()> {
-        self.rk4
-            .step(&mut self.plant, &mut self.controller, &mut self.x)
+        match self.predictor.as_deref_mut() {
+            Some(predictor) => self.rk4.step_with_predictor(
+                &mut self.plant,
+                predictor,
+                &mut self.controller,
+                &mut self.x,
+            ),
+            None => self
+                .rk4
+                .step(&mut self.plant, &mut self.controller, &mut self.x),
+        }
     }
 
     /// Current simulated time \[s\].
@@ -203,10 +248,12 @@ impl<P: Plant, C: Controller> Sim<P, C> {
 
     /// The input applied at the current time (see [`Rk4::current_input`]).
     pub fn current_input(&mut self) -> Result<&[f64]> {
-        self.rk4.current_input(&mut self.controller, &self.x)
+        self.rk4
+            .ensure_input(&mut self.controller, self.predictor.as_deref_mut(), &self.x)?;
+        Ok(self.rk4.last_input())
     }
 
-    /// The integrator (dt, mode, step count).
+    /// The integrator (dt, mode, hold, step count).
     pub fn integrator(&self) -> &Rk4 {
         &self.rk4
     }
@@ -235,7 +282,8 @@ impl<P: Plant, C: Controller> Sim<P, C> {
     /// (allocation-free).
     pub fn observe(&mut self) -> Result<&Sample> {
         let t = self.rk4.time();
-        self.rk4.ensure_input(&mut self.controller, &self.x)?;
+        self.rk4
+            .ensure_input(&mut self.controller, self.predictor.as_deref_mut(), &self.x)?;
         let Sim {
             plant,
             x,
@@ -324,19 +372,22 @@ where
     P2: Plant,
     C2: Controller,
 {
-    /// Pairs two systems. Errors: `InvalidOption` unless both have the same dt, control mode
-    /// and current time.
+    /// Pairs two systems. Errors: `InvalidOption` unless both have the same dt, control mode,
+    /// hold ([`Hold`]) and current time.
     pub fn new(robot: Sim<P1, C1>, twin: Sim<P2, C2>) -> Result<Self> {
         let (a, b) = (robot.integrator(), twin.integrator());
-        if a.dt() != b.dt() || a.mode() != b.mode() {
+        if a.dt() != b.dt() || a.mode() != b.mode() || a.hold() != b.hold() {
             return Err(SimError::invalid_option(
                 "twin",
                 format!(
-                    "robot and twin must share dt and control mode (robot: {} s {:?}, twin: {} s {:?})",
+                    "robot and twin must share dt, control mode and hold (robot: {} s {:?} {:?}, \
+                     twin: {} s {:?} {:?})",
                     a.dt(),
                     a.mode(),
+                    a.hold(),
                     b.dt(),
-                    b.mode()
+                    b.mode(),
+                    b.hold()
                 ),
             ));
         }

@@ -14,7 +14,7 @@ use flex_dyn::samples;
 
 use super::{
     Config, Progress, Summary, loaded_motors, meta, offset, sect_2_1_input, twin_pair,
-    two_link_reference,
+    two_link_reference, with_hold,
 };
 use crate::error::Result;
 use crate::laws::{
@@ -308,9 +308,13 @@ fn vsa_fl_run<S: StiffnessDynamics + Send + Clone + 'static>(
         vec![0.0; 2],
     ]
     .concat();
-    let plant = VariableStiffnessPlant::new(&model, &b, Box::new(stiffness))?;
-    let mut sim = Sim::new(plant, robot_ctrl, &x0, cfg.dt, cfg.mode)?
-        .with_reference(Box::new(TrajectoryLog::new(reference.clone())));
+    let plant = VariableStiffnessPlant::new(&model, &b, Box::new(stiffness.clone()))?;
+    let sim = Sim::new(plant, robot_ctrl, &x0, cfg.dt, cfg.mode)?;
+    // The predictor: the same plant (VariableStiffnessPlant is not Clone; build another).
+    let mut sim = with_hold(cfg, sim, |_| {
+        VariableStiffnessPlant::new(&model, &b, Box::new(stiffness))
+    })?
+    .with_reference(Box::new(TrajectoryLog::new(reference.clone())));
     let (mut r_err, mut kd_err) = (ReferenceSample::new(2), ReferenceSample::new(2));
     let (mut last, mut initial) = ([0.0f64; 2], [0.0f64; 2]);
     let mut k = 0u64;
