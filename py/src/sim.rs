@@ -9,7 +9,7 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use flex_sim::rk4::ControlMode;
+use flex_sim::rk4::{ControlMode, Hold};
 use flex_sim::scenarios as scenario;
 use flex_sim::scenarios::{RunOptions, SCENARIOS, Summary};
 use flex_sim::{
@@ -114,6 +114,18 @@ fn control_mode(
     }
 }
 
+/// `hold` → the hold of the sampled mode, as `flex-sim run --hold` (None: the zero-order hold).
+fn hold_option(hold: Option<&str>) -> PyResult<Option<Hold>> {
+    match hold {
+        None => Ok(None),
+        Some("zoh") => Ok(Some(Hold::ZeroOrder)),
+        Some("predictive") => Ok(Some(Hold::Predictive)),
+        Some(other) => Err(PyValueError::new_err(format!(
+            "hold: expected 'zoh' or 'predictive', got {other:?}"
+        ))),
+    }
+}
+
 /// What the worker hands back: the run's result, the sinks' `finish` result, the in-memory
 /// log and a Python exception raised by a signal handler during the run.
 struct Outcome {
@@ -162,7 +174,7 @@ fn run_scenario(name: &str, options: &RunOptions, mcap: Option<&std::path::Path>
 
 /// Run scenario `name` and return its logs as NumPy arrays (see the stubs for the keys).
 #[pyfunction]
-#[pyo3(signature = (name, duration = None, dt = None, mode = None, control_period = None, mcap = None, log_period = None))]
+#[pyo3(signature = (name, duration = None, dt = None, mode = None, control_period = None, mcap = None, log_period = None, hold = None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -173,14 +185,16 @@ fn simulate<'py>(
     control_period: Option<f64>,
     mcap: Option<PathBuf>,
     log_period: Option<f64>,
+    hold: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mode = control_mode(name, mode, control_period)?;
+    let hold = hold_option(hold)?;
     let options = RunOptions {
         duration,
         dt,
         mode,
         log_period,
-        hold: None,
+        hold,
     };
     let name_owned = name.to_string();
     let outcome = py.detach(move || run_scenario(&name_owned, &options, mcap.as_deref()));

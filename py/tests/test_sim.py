@@ -102,6 +102,29 @@ def test_bad_arguments() -> None:
         fj.simulate("elastic-cancel", duration=0.1, mode="sampled", control_period=1.5e-4)
 
 
+def test_hold_option() -> None:
+    with pytest.raises(ValueError, match="hold"):
+        fj.simulate("elastic-cancel", duration=0.1, mode="sampled", hold="midpoint")
+    # the predictive hold needs the sampled mode (elastic-cancel is continuous by default)
+    with pytest.raises(ValueError, match="hold"):
+        fj.simulate("elastic-cancel", duration=0.1, hold="predictive")
+    with pytest.raises(ValueError, match="hold"):
+        fj.simulate("elastic-cancel", duration=0.1, mode="continuous", hold="predictive")
+    errors = {}
+    for hold in (None, "zoh", "predictive"):
+        r = fj.simulate(
+            "elastic-cancel", duration=2.0, mode="sampled", control_period=1e-3, hold=hold
+        )
+        errors[hold] = float(np.max(np.abs(r["q"] - r["twin_q"])))
+        assert r["summary"]["value"] >= errors[hold]
+    assert errors[None] == errors["zoh"]
+    # held at 1 ms the cancellation is first order (~1.6e-5 rad) with zero-order hold and
+    # second order (~1.7e-9 rad) with the predictive hold
+    assert errors["zoh"] > 1e-6
+    assert errors["predictive"] < 1e-3 * errors["zoh"]
+    assert errors["predictive"] < 1e-7
+
+
 def test_mcap_written_and_read_back(tmp_path: Path) -> None:
     path = tmp_path / "run.mcap"
     r = fj.simulate("elastic-cancel", duration=0.5, mcap=path)

@@ -1059,13 +1059,20 @@ def simulate(
     control_period: float | None = None,
     mcap: str | PathLike[str] | None = None,
     log_period: float | None = None,
+    hold: str | None = None,
 ) -> _Result:
     """Run scenario ``name`` (see ``scenarios()``) and return its logs as NumPy arrays.
 
     Options default to the scenario's (``scenario_info(name)``): ``duration`` [s], ``dt``
     (RK4 step [s]), ``mode`` ``"continuous"`` (controller at every RK4 stage) or
-    ``"sampled"`` (zero-order hold every ``control_period`` s; giving only
-    ``control_period`` selects it), ``log_period`` [s] of the records (default 1e-3). With
+    ``"sampled"`` (controller evaluated every ``control_period`` s and its output held;
+    giving only ``control_period`` selects it), ``log_period`` [s] of the records (default
+    1e-3). ``hold`` chooses how the sampled mode holds the output over a period T:
+    ``"zoh"`` (the default, None) holds k(t_k, x_k), first order in T; ``"predictive"``
+    holds k(t_k + T/2, x^(t_k + T/2)), the state predicted half a period ahead by a copy of
+    the simulated plant (the scenarios' controllers know the exact model) — second order in
+    T for one prediction over T/2 per period; it needs the sampled mode (else
+    ``ValueError``). With
     ``mcap=path`` the run is also written to that MCAP file (channels ``/robot``, ``/twin``,
     ``/joint_states`` (``foxglove.JointStates``), ``/reference``); the file is finished even
     when the run fails. The GIL is released during the run; Ctrl-C stops it
