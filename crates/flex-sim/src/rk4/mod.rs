@@ -1,14 +1,16 @@
 //! Fixed-step classic Runge–Kutta (RK4) integration of a closed loop, the run drivers and the
 //! gravity-free-twin runner (DESIGN §1 flex-sim, §5).
 //!
-//! * [`Plant`]: ẋ = f(t, x, u) plus how to turn a state into a logged [`Sample`].
+//! * [`Plant`]: ẋ = f(t, x, u) plus how to turn a state into a logged
+//!   [`Sample`](crate::sink::Sample).
 //! * [`Controller`]: u = k(t, x), full-state feedback (the laws of 000_daacad520e10b47d.txt,
 //!   e.g. (13), (19–21), (26), (39), are functions of the whole state).
 //! * [`Rk4`]: the integrator; owns every buffer (allocated in [`Rk4::new`]), so
 //!   [`Rk4::step`] allocates nothing, and never touches files.
 //! * [`Sim`]: one (plant, controller, state) triple with `step` and `run`.
 //! * [`TwinSim`]: two [`Sim`]s advanced in lockstep with the same `dt` and [`ControlMode`],
-//!   logged on [`Channel::Robot`] and [`Channel::Twin`] — the gravity-loaded plant and its
+//!   logged on [`Channel::Robot`](crate::sink::Channel::Robot) and
+//!   [`Channel::Twin`](crate::sink::Channel::Twin) — the gravity-loaded plant and its
 //!   gravity-free twin with matched initial conditions, for the "q ≡ q₀" checks of DESIGN §5.
 //!
 //! Classic RK4 with step h, from (tₖ, xₖ):
@@ -45,11 +47,11 @@ pub trait Controller {
     /// Size of u; must equal the plant's `input_dim`.
     fn input_dim(&self) -> usize;
     /// Writes u = k(t, x) into `u` (zeroed before the call). Must not allocate. A
-    /// [`flex_ctrl::CtrlError`] converts into [`SimError::Ctrl`] with `?`.
+    /// [`flex_ctrl::CtrlError`] converts into [`SimError::Ctrl`](crate::SimError::Ctrl) with `?`.
     fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()>;
 }
 
-/// A reference signal logged on [`Channel::Reference`] (e.g. q_d(t) with its derivatives, or
+/// A reference signal logged on [`Channel::Reference`](crate::sink::Channel::Reference) (e.g. q_d(t) with its derivatives, or
 /// the twin-free targets θ_d, τ_d of a feedforward). Fill only the fields that apply and give
 /// the others size 0 in [`ReferenceSignal::dims`].
 pub trait ReferenceSignal {
