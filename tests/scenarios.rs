@@ -209,6 +209,36 @@ fn every_listed_scenario_runs() {
 }
 
 #[test]
+fn every_scenario_honours_the_predictive_hold() {
+    use flexjoint::sim::rk4::{ControlMode, Hold};
+    // Sampled at 1 ms, zero-order vs predictive hold: every scenario records the hold and
+    // its robot moves differently (TwinSim::new guarantees the twin holds the same way).
+    for info in scenarios::SCENARIOS {
+        let mut logs = Vec::new();
+        for hold in [Hold::ZeroOrder, Hold::Predictive] {
+            let opts = RunOptions {
+                duration: Some(0.05),
+                mode: Some(ControlMode::Sampled { period: 1e-3 }),
+                hold: Some(hold),
+                ..RunOptions::default()
+            };
+            let mut sink = MemorySink::new();
+            let s = scenarios::run(info.name, &opts, &mut sink, &mut |_, _| Ok(())).unwrap();
+            assert!(s.value.is_finite(), "{s}");
+            let meta = sink.meta().unwrap();
+            assert_eq!(meta.extra["hold"], hold.name(), "{}", info.name);
+            logs.push(sink.channel(Channel::Robot).q().as_flat().to_vec());
+        }
+        assert_eq!(logs[0].len(), logs[1].len());
+        let diff = logs[0]
+            .iter()
+            .zip(&logs[1])
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(diff > 0.0, "{}: the hold changed nothing", info.name);
+    }
+}
+
+#[test]
 fn a_controller_error_mid_run_names_the_time_and_the_file_keeps_what_was_logged() {
     use flexjoint::control::{CtrlError, ElasticDrives};
     use flexjoint::sim::rk4::{ControlMode, Sim};
