@@ -57,7 +57,7 @@ enum Command {
         /// Integration step [s] (default 1e-4).
         #[arg(long, value_name = "S")]
         dt: Option<f64>,
-        /// Controller evaluation: at every RK4 stage, or sampled with zero-order hold.
+        /// Controller evaluation: at every RK4 stage, or sampled and held (see --hold).
         #[arg(long, value_enum)]
         mode: Option<Mode>,
         /// Control period [s] of the sampled mode (default: the scenario's, or 1e-3).
