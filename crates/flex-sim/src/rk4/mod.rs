@@ -199,9 +199,11 @@ pub enum ControlMode {
 /// input: the predictor is then driven by k(tₖ, xₖ) (one extra controller call).
 ///
 /// Trade-off of [`Hold::Predictive`]:
-/// * cost: one prediction over T/2 per control period, i.e. about half the plant-derivative
-///   evaluations of a period more (the predictor's, 4 per RK4 substep), and no extra
-///   controller call after the first instant; allocation-free (buffers sized at construction);
+/// * cost: one prediction over T/2 per control period with the predictor — 4⌈m/2⌉
+///   predictor-derivative evaluations against the 4m plant evaluations of the period's m
+///   steps, so about 50 % more dynamics evaluations (measured: +0 to +60 % wall time on the
+///   built-in scenarios at 1 ms) — and no extra controller call after the first instant;
+///   allocation-free (buffers sized at construction);
 /// * accuracy: the error of a held exact law falls as T² instead of T (measured ratio ≈ 4
 ///   when T is halved, against ≈ 2 for the zero-order hold);
 /// * it needs the controller's model of the plant. In the built-in scenarios the controllers
