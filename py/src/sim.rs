@@ -9,7 +9,7 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use flex_sim::rk4::ControlMode;
+use flex_sim::rk4::{ControlMode, Hold};
 use flex_sim::scenarios as scenario;
 use flex_sim::scenarios::{RunOptions, SCENARIOS, Summary};
 use flex_sim::{
@@ -111,6 +111,18 @@ fn control_mode(
         ))),
         (None, Some(period)) => Ok(Some(ControlMode::Sampled { period })),
         (None, None) => Ok(None),
+    }
+}
+
+/// `hold` → the hold of the sampled mode, as `flex-sim run --hold` (None: the zero-order hold).
+fn hold_option(hold: Option<&str>) -> PyResult<Option<Hold>> {
+    match hold {
+        None => Ok(None),
+        Some("zoh") => Ok(Some(Hold::ZeroOrder)),
+        Some("predictive") => Ok(Some(Hold::Predictive)),
+        Some(other) => Err(PyValueError::new_err(format!(
+            "hold: expected 'zoh' or 'predictive', got {other:?}"
+        ))),
     }
 }
 
@@ -305,7 +317,7 @@ where
 
 /// Run scenario `name` and return its logs as NumPy arrays (see the stubs for the keys).
 #[pyfunction]
-#[pyo3(signature = (name, duration = None, dt = None, mode = None, control_period = None, mcap = None, log_period = None, mcap_options = None))]
+#[pyo3(signature = (name, duration = None, dt = None, mode = None, control_period = None, mcap = None, log_period = None, mcap_options = None, hold = None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -317,8 +329,10 @@ fn simulate<'py>(
     mcap: Option<PathBuf>,
     log_period: Option<f64>,
     mcap_options: Option<&Bound<'py, PyMcapOptions>>,
+    hold: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mode = control_mode(name, mode, control_period)?;
+    let hold = hold_option(hold)?;
     let mcap_options = match (&mcap, mcap_options) {
         (None, Some(_)) => {
             return Err(PyValueError::new_err(
@@ -332,6 +346,7 @@ fn simulate<'py>(
         dt,
         mode,
         log_period,
+        hold,
     };
     let name_owned = name.to_string();
     let outcome = py.detach(move || {

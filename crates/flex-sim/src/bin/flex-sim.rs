@@ -3,9 +3,17 @@
 //! ```text
 //! flex-sim list
 //! flex-sim run NAME [--out FILE.mcap] [--duration S] [--dt S] [--mode continuous|sampled]
-//!                   [--control-period S]
+//!                   [--control-period S] [--hold zoh|predictive]
 //! flex-sim run --setup FILE.toml [--out FILE.mcap] [--duration S] [--dt S] [--mode …] …
 //! ```
+//!
+//! `--hold` chooses how sampled control holds the controller's output over a control period:
+//! `zoh` (default) holds k(tₖ, xₖ), first order in the period T; `predictive` holds
+//! k(tₖ + T/2, x̂(tₖ + T/2)), x̂ predicted over T/2 by the controller's model (for the
+//! scenarios, whose controllers know the exact model, a copy of the simulated plant), second
+//! order in T for one prediction per period (see `flex_sim::Hold`). `--hold predictive` needs
+//! the sampled mode (`--mode sampled`, `--control-period`, or a scenario or setup sampled by
+//! default such as `panda-elastic-fl`).
 //!
 //! Prints a one-line summary with the scenario's check figure. Exit status: 0 on success,
 //! 1 on any error (unknown name, bad flag, controller error mid-run — the MCAP file keeps
@@ -19,7 +27,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use flex_sim::rk4::ControlMode;
+use flex_sim::rk4::{ControlMode, Hold};
 use flex_sim::scenarios::{self, RunOptions, SCENARIOS};
 use flex_sim::{Experiment, McapOptions, McapSink, NullSink, Result, SimError, Sink};
 
@@ -62,7 +70,30 @@ enum Command {
         /// Control period [s] of the sampled mode (default: the scenario's, or 1e-3).
         #[arg(long, value_name = "S")]
         control_period: Option<f64>,
+        /// How sampled control holds the controller's output over a period (default zoh).
+        /// `predictive` needs the sampled mode.
+        #[arg(long, value_enum)]
+        hold: Option<HoldArg>,
     },
+}
+
+/// `--hold` values.
+#[derive(Clone, Copy, ValueEnum)]
+enum HoldArg {
+    /// Zero-order hold of k(t_k, x_k): first order in the control period T.
+    Zoh,
+    /// Hold k(t_k + T/2, x^(t_k + T/2)), the state predicted half a period ahead by the
+    /// controller's model: second order in T, one prediction over T/2 per period.
+    Predictive,
+}
+
+impl From<HoldArg> for Hold {
+    fn from(h: HoldArg) -> Self {
+        match h {
+            HoldArg::Zoh => Hold::ZeroOrder,
+            HoldArg::Predictive => Hold::Predictive,
+        }
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -89,6 +120,7 @@ fn main() -> ExitCode {
             dt,
             mode,
             control_period,
+            hold,
         } => {
             let interrupted = Arc::new(AtomicBool::new(false));
             let flag = interrupted.clone();
@@ -109,6 +141,7 @@ fn main() -> ExitCode {
                 dt,
                 mode,
                 control_period,
+                hold.map(Hold::from),
                 &interrupted,
             ) {
                 Ok(summary) => {
@@ -146,6 +179,7 @@ fn run(
     dt: Option<f64>,
     mode: Option<Mode>,
     control_period: Option<f64>,
+    hold: Option<Hold>,
     interrupted: &AtomicBool,
 ) -> Result<scenarios::Summary> {
     let (name, default_period) = match target {
@@ -172,6 +206,7 @@ fn run(
         dt,
         mode,
         log_period: None,
+        hold,
     };
     let mut mcap;
     let mut null = NullSink::new();
@@ -212,6 +247,12 @@ fn run(
                     s.run.control_period = Some(period);
                 }
                 None => {}
+            }
+            if let Some(h) = options.hold {
+                s.run.hold = Some(match h {
+                    Hold::ZeroOrder => "zoh".into(),
+                    Hold::Predictive => "predictive".into(),
+                });
             }
         })
         .and_then(|mut x| x.run(sink, &mut progress)),

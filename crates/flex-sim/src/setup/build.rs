@@ -17,7 +17,7 @@ use super::parts::{
     Kind, Stiffness, at, bad, elastic_drives, kind_of, load_robot, merged, motor_params, optional,
     per_joint, positive, profile, profile_end, reject, required, stiffness_dynamics, transmissions,
 };
-use super::spec::{ControllerSpec, Setup, Values};
+use super::spec::{ControllerSpec, DrivesSpec, ProfileSpec, Setup, Values};
 use crate::error::{Result, SimError};
 use crate::laws::{
     AntagonisticLawController, LawController, SignalController, TrajectoryLog, VsLawController,
@@ -363,48 +363,58 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
 
     let mut plant_drives_elastic = None;
     // The plant (and, for `run.twin`, the same plant without gravity).
+    // A plant of `plant_model` with the drives `spec` (under key `p`); `with_disturbance`
+    // adds the setup's disturbance (the plant's, not the predictor's).
     let make_plant = |plant_model: &Model,
+                      p: &str,
+                      spec: &DrivesSpec,
+                      with_disturbance: bool,
                       plant_drives_elastic: &mut Option<ElasticDrives>|
      -> Result<Box<dyn Plant + Send>> {
+        let setup_disturbance = if with_disturbance {
+            setup.disturbance.as_ref()
+        } else {
+            None
+        };
         Ok(match kind {
             Kind::Elastic => {
-                let drives = elastic_drives("drives", &setup.drives, plant_model, base)?;
+                let drives = elastic_drives(p, spec, plant_model, base)?;
                 let p = ElasticPlant::new(plant_model, &drives)?;
                 *plant_drives_elastic = Some(drives);
-                Box::new(disturbed(p, setup, n)?)
+                Box::new(disturbed(p, setup_disturbance, n)?)
             }
             Kind::Nonlinear => {
-                let ts = transmissions("drives", &setup.drives, n)?;
-                let [b, d_q, d_theta] = motor_params("drives", &setup.drives, n, 1)?;
-                let joints = at("drives", NonlinearJoints::new(ts, &b, &d_q, &d_theta))?;
+                let ts = transmissions(p, spec, n)?;
+                let [b, d_q, d_theta] = motor_params(p, spec, n, 1)?;
+                let joints = at(p, NonlinearJoints::new(ts, &b, &d_q, &d_theta))?;
                 Box::new(disturbed(
                     NonlinearPlant::from_joints(plant_model, &joints)?,
-                    setup,
+                    setup_disturbance,
                     n,
                 )?)
             }
             Kind::Antagonistic => {
-                let ts = transmissions("drives", &setup.drives, n)?;
-                let [b, d_q, d_theta] = motor_params("drives", &setup.drives, n, 2)?;
-                let joints = at("drives", VsaJoints::new(ts, &b, &d_q, &d_theta))?;
+                let ts = transmissions(p, spec, n)?;
+                let [b, d_q, d_theta] = motor_params(p, spec, n, 2)?;
+                let joints = at(p, VsaJoints::new(ts, &b, &d_q, &d_theta))?;
                 Box::new(disturbed(
                     AntagonisticPlant::from_joints(plant_model, &joints)?,
-                    setup,
+                    setup_disturbance,
                     n,
                 )?)
             }
             Kind::VariableStiffness => {
                 let b = per_joint(
-                    "drives.b",
-                    required("drives.b", setup.drives.b.as_ref())?,
+                    &format!("{p}.b"),
+                    required(&format!("{p}.b"), spec.b.as_ref())?,
                     n,
                 )?;
-                let stiffness: crate::plants::StiffnessModel =
-                    match stiffness_dynamics("drives", &setup.drives, n)? {
-                        Stiffness::Direct => Box::new(flex_ctrl::DirectStiffness),
-                        Stiffness::Gain(g) => Box::new(g),
-                    };
-                if setup.disturbance.is_some() {
+                let stiffness: crate::plants::StiffnessModel = match stiffness_dynamics(p, spec, n)?
+                {
+                    Stiffness::Direct => Box::new(flex_ctrl::DirectStiffness),
+                    Stiffness::Gain(g) => Box::new(g),
+                };
+                if setup_disturbance.is_some() {
                     return Err(bad(
                         "disturbance",
                         "not available on the variable-stiffness plant",
@@ -417,13 +427,13 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
                 )?)
             }
             Kind::AntagonisticLinear => {
-                let m = setup.drives.motors.unwrap_or(2);
+                let m = spec.motors.unwrap_or(2);
                 let k = per_joint(
-                    "drives.k",
-                    required("drives.k", setup.drives.k.as_ref())?,
+                    &format!("{p}.k"),
+                    required(&format!("{p}.k"), spec.k.as_ref())?,
                     m * n,
                 )?;
-                let [b, d_q, d_theta] = motor_params("drives", &setup.drives, n, m)?;
+                let [b, d_q, d_theta] = motor_params(p, spec, n, m)?;
                 if m != 2 {
                     return Err(bad(
                         "drives.motors",
@@ -435,7 +445,8 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
                         .unwrap_or_default()
                         .iter()
                         .map(|k| {
-                            Ok(Arc::new(at("drives.k", Linear::new(*k))?) as SharedTransmission)
+                            Ok(Arc::new(at(&format!("{p}.k"), Linear::new(*k))?)
+                                as SharedTransmission)
                         })
                         .collect()
                 };
@@ -448,16 +459,22 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
                 };
                 Box::new(disturbed(
                     AntagonisticPlant::new(plant_model, [lin(0)?, lin(1)?], motors)?,
-                    setup,
+                    setup_disturbance,
                     n,
                 )?)
             }
         })
     };
-    let plant = make_plant(&plant_model, &mut plant_drives_elastic)?;
+    let plant = make_plant(
+        &plant_model,
+        "drives",
+        &setup.drives,
+        true,
+        &mut plant_drives_elastic,
+    )?;
     let twin_plant = if run.twin.unwrap_or(false) {
         let free = crate::plants::without_gravity(&plant_model)?;
-        Some(make_plant(&free, &mut None)?)
+        Some(make_plant(&free, "drives", &setup.drives, true, &mut None)?)
     } else {
         None
     };
@@ -668,6 +685,21 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
             format!("expected a state of {} entries", plant.state_dim()),
         ));
     }
+    let predictive = match run.hold.as_deref() {
+        None | Some("zoh") => false,
+        Some("predictive") => {
+            if mode == ControlMode::Continuous {
+                return Err(bad("run.hold", "\"predictive\" needs mode = \"sampled\""));
+            }
+            true
+        }
+        Some(other) => {
+            return Err(bad(
+                "run.hold",
+                format!("expected \"zoh\" or \"predictive\", got \"{other}\""),
+            ));
+        }
+    };
     let twin = match twin_plant {
         Some(p) => {
             let m = if matches!(kind, Kind::Elastic | Kind::Nonlinear) {
@@ -680,11 +712,31 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
                 None => at("controller.tau0", Constant::new(&vec![0.0; m * n]))?.into(),
             };
             let c: Box<dyn Controller + Send> = Box::new(SignalController::new(input));
-            Some(Sim::new(p, c, &x0, dt, mode)?)
+            let twin = Sim::new(p, c, &x0, dt, mode)?;
+            if predictive {
+                // The twin samples τ₀ the way the robot's law does (at tₖ + T/2).
+                let free = crate::plants::without_gravity(&plant_model)?;
+                let predictor = make_plant(&free, "drives", &setup.drives, true, &mut None)?;
+                Some(twin.with_predictive_hold(predictor)?)
+            } else {
+                Some(twin)
+            }
         }
         None => None,
     };
     let mut sim = Sim::new(plant, controller, &x0, dt, mode)?;
+    if predictive {
+        // The controller's own model of the robot: its drives and robot, no payload, no
+        // disturbance.
+        let predictor = make_plant(
+            &ctrl_model,
+            "controller.drives",
+            &ctrl_drives,
+            false,
+            &mut None,
+        )?;
+        sim = sim.with_predictive_hold(predictor)?;
+    }
     if let Some(r) = reference.clone() {
         sim = sim.with_reference(Box::new(TrajectoryLog::new(r)));
     }
@@ -702,8 +754,12 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
     })
 }
 
-fn disturbed<S: Springs>(p: JointPlant<S>, setup: &Setup, n: usize) -> Result<JointPlant<S>> {
-    match &setup.disturbance {
+fn disturbed<S: Springs>(
+    p: JointPlant<S>,
+    disturbance: Option<&ProfileSpec>,
+    n: usize,
+) -> Result<JointPlant<S>> {
+    match disturbance {
         Some(d) => p.with_disturbance(profile("disturbance", d, n, None)?),
         None => Ok(p),
     }

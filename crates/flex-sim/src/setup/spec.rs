@@ -335,6 +335,11 @@ pub struct RunSpec {
     /// Control period of the sampled mode [s] (default 1e-3).
     #[serde(default)]
     pub control_period: Option<f64>,
+    /// Sampled mode: `zoh` (default) or `predictive` — the law evaluated at the state
+    /// predicted half a period ahead by the controller's own model (what it believes: its
+    /// drives and robot, without the payload and the disturbance), second order in the period.
+    #[serde(default)]
+    pub hold: Option<String>,
     /// Log period [s] (default 1e-3).
     #[serde(default)]
     pub log_period: Option<f64>,
