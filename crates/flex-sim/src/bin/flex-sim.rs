@@ -172,6 +172,7 @@ enum Target<'a> {
     Setup(&'a std::path::Path),
 }
 
+#[allow(clippy::too_many_arguments)] // the flags of `flex-sim run`, one each
 fn run(
     target: Target<'_>,
     out: Option<&std::path::Path>,

@@ -123,7 +123,7 @@ impl McapLog {
     }
 }
 
-/// Reads a complete MCAP file written by [`McapSink`] (any other JSON topics are listed in
+/// Reads a complete MCAP file written by [`McapSink`](crate::McapSink) (any other JSON topics are listed in
 /// `topics` but not decoded). Chunk and data-section CRCs are checked. A truncated or damaged
 /// file is an error (`Mcap`); use [`read_mcap_lenient`] for the output of a crashed run.
 pub fn read_mcap(path: impl AsRef<Path>) -> Result<McapLog> {

@@ -60,7 +60,7 @@ pub type Progress<'a> = &'a mut dyn FnMut(f64, f64) -> Result<()>;
 impl Experiment {
     /// An experiment from a simulation built by hand (what the Python `Simulation` does):
     /// its summary measures the tracking error against `reference` when there is one.
-    /// `log_period` [s] sets how often records are logged (at least every step).
+    /// `log_period` \[s\] sets how often records are logged (at least every step).
     pub fn from_sim(
         name: &str,
         sim: Sim<Box<dyn Plant + Send>, Box<dyn Controller + Send>>,
@@ -89,7 +89,7 @@ impl Experiment {
         }
     }
 
-    /// Sets the duration of the next [`Experiment::run`] [s].
+    /// Sets the duration of the next [`Experiment::run`] \[s\].
     ///
     /// # Errors
     /// `InvalidOption` unless finite and ≥ 0.
@@ -128,7 +128,7 @@ impl Experiment {
         &self.model
     }
 
-    /// Simulated duration [s].
+    /// Simulated duration \[s\].
     pub fn duration(&self) -> f64 {
         self.duration
     }

@@ -8,7 +8,7 @@
 //! plant's drives and model without the payload), the reference, the initial state and the
 //! integrator — every error names the dotted key (`drives.k`, `controller.kind`, …) and, in a
 //! file, its line; nothing runs before the whole setup is valid. [`Experiment::run`] runs it,
-//! streaming to any [`Sink`], and returns a [`Summary`] with `max_tracking_error` (after
+//! streaming to any [`Sink`](crate::Sink), and returns a [`Summary`](crate::Summary) with `max_tracking_error` (after
 //! `run.transient`) and `final_tracking_error` when there is a reference (or a set-point).
 
 mod build;

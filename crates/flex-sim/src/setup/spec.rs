@@ -233,14 +233,14 @@ pub enum ProfileSpec {
         start: Option<Values>,
         /// Goal.
         goal: Values,
-        /// Duration [s].
+        /// Duration \[s\].
         duration: f64,
-        /// Start time [s] (default 0).
+        /// Start time \[s\] (default 0).
         #[serde(default)]
         t0: Option<f64>,
     },
-    /// offset + Σ a sin(ω t + φ), ω = 2πf: `amplitude`, `frequency` [Hz] (or `omega`
-    /// [rad/s]) and `phase` [rad] are a scalar, one value per joint, or a list of those for a
+    /// offset + Σ a sin(ω t + φ), ω = 2πf: `amplitude`, `frequency` \[Hz\] (or `omega`
+    /// [rad/s]) and `phase` \[rad\] are a scalar, one value per joint, or a list of those for a
     /// sum of sines.
     Sines {
         /// Offset (default 0).
@@ -248,13 +248,13 @@ pub enum ProfileSpec {
         offset: Option<Values>,
         /// Amplitudes.
         amplitude: OneOrMany<Values>,
-        /// Frequencies [Hz] (or give `omega`).
+        /// Frequencies \[Hz\] (or give `omega`).
         #[serde(default)]
         frequency: Option<OneOrMany<Values>>,
         /// Angular frequencies [rad/s] (or give `frequency`).
         #[serde(default)]
         omega: Option<OneOrMany<Values>>,
-        /// Phases [rad] (default 0).
+        /// Phases \[rad\] (default 0).
         #[serde(default)]
         phase: Option<OneOrMany<Values>>,
     },
@@ -262,14 +262,14 @@ pub enum ProfileSpec {
     Waypoints {
         /// The waypoints.
         points: Vec<Vec<f64>>,
-        /// Their times [s].
+        /// Their times \[s\].
         times: Vec<f64>,
     },
     /// Piecewise constant: `values[i]` from `times[i]` on.
     Steps {
         /// The values.
         values: Vec<Values>,
-        /// Their start times [s].
+        /// Their start times \[s\].
         times: Vec<f64>,
     },
 }
@@ -309,9 +309,9 @@ pub struct InitialSpec {
 pub struct PayloadSpec {
     /// The link frame (URDF link name).
     pub frame: String,
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Centre of mass in the frame [m] (default the origin).
+    /// Centre of mass in the frame \[m\] (default the origin).
     #[serde(default)]
     pub com: Option<[f64; 3]>,
     /// Rotational inertia about the centre of mass, frame axes [kg·m²] (default 0).
@@ -323,16 +323,16 @@ pub struct PayloadSpec {
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunSpec {
-    /// Simulated duration [s] (default: the reference's end plus 1 s, or 5 s).
+    /// Simulated duration \[s\] (default: the reference's end plus 1 s, or 5 s).
     #[serde(default)]
     pub duration: Option<f64>,
-    /// Integration step [s] (default 1e-4).
+    /// Integration step \[s\] (default 1e-4).
     #[serde(default)]
     pub dt: Option<f64>,
     /// `continuous` (default) or `sampled`.
     #[serde(default)]
     pub mode: Option<String>,
-    /// Control period of the sampled mode [s] (default 1e-3).
+    /// Control period of the sampled mode \[s\] (default 1e-3).
     #[serde(default)]
     pub control_period: Option<f64>,
     /// Sampled mode: `zoh` (default) or `predictive` — the law evaluated at the state
@@ -340,10 +340,10 @@ pub struct RunSpec {
     /// drives and robot, without the payload and the disturbance), second order in the period.
     #[serde(default)]
     pub hold: Option<String>,
-    /// Log period [s] (default 1e-3).
+    /// Log period \[s\] (default 1e-3).
     #[serde(default)]
     pub log_period: Option<f64>,
-    /// The tracking error is measured after this time [s] (default 0).
+    /// The tracking error is measured after this time \[s\] (default 0).
     #[serde(default)]
     pub transient: Option<f64>,
     /// Also run the gravity-free twin of the plant under the controller's τ₀ alone (open
