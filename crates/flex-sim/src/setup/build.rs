@@ -152,12 +152,14 @@ impl Experiment {
             (1..=self.nv).map(|i| format!("joint{i}")).collect()
         };
         let integrator = self.sim.integrator();
-        sink.begin(
-            &Meta::new(&self.name, names)
-                .with_extra("dt", format!("{}", integrator.dt()))
-                .with_extra("mode", format!("{:?}", self.mode))
-                .with_extra("duration", format!("{}", self.duration)),
-        )?;
+        let mut meta = Meta::new(&self.name, names)
+            .with_extra("dt", format!("{}", integrator.dt()))
+            .with_extra("mode", format!("{:?}", self.mode))
+            .with_extra("duration", format!("{}", self.duration));
+        if matches!(self.mode, ControlMode::Sampled { .. }) {
+            meta = meta.with_extra("hold", integrator.hold().name());
+        }
+        sink.begin(&meta)?;
         let mut sample = ReferenceSample::new(self.nv);
         let (mut initial, mut after, mut last_second, mut last) = (0.0f64, 0.0f64, 0.0f64, 0.0);
         let mut link_error = 0.0f64;
