@@ -284,6 +284,15 @@ pub trait Real:
     fn powi(self, n: i32) -> Self;
 }
 
+/// The elementary functions of [`Real`] for `f64`: the inherent methods of the same name.
+macro_rules! f64_functions {
+    ($($m:ident),*) => {$(
+        fn $m(self) -> Self {
+            f64::$m(self)
+        }
+    )*};
+}
+
 impl Real for f64 {
     fn cst(v: f64) -> Self {
         v
@@ -291,39 +300,7 @@ impl Real for f64 {
     fn value(self) -> f64 {
         self
     }
-    fn sin(self) -> Self {
-        f64::sin(self)
-    }
-    fn cos(self) -> Self {
-        f64::cos(self)
-    }
-    fn tan(self) -> Self {
-        f64::tan(self)
-    }
-    fn asin(self) -> Self {
-        f64::asin(self)
-    }
-    fn atan(self) -> Self {
-        f64::atan(self)
-    }
-    fn sqrt(self) -> Self {
-        f64::sqrt(self)
-    }
-    fn exp(self) -> Self {
-        f64::exp(self)
-    }
-    fn ln(self) -> Self {
-        f64::ln(self)
-    }
-    fn sinh(self) -> Self {
-        f64::sinh(self)
-    }
-    fn cosh(self) -> Self {
-        f64::cosh(self)
-    }
-    fn tanh(self) -> Self {
-        f64::tanh(self)
-    }
+    f64_functions!(sin, cos, tan, asin, atan, sqrt, exp, ln, sinh, cosh, tanh);
     fn powi(self, n: i32) -> Self {
         f64::powi(self, n)
     }

@@ -263,11 +263,12 @@ pub fn solve_antagonistic_with<T: Transmission + ?Sized>(
     };
     let mut r = residual_of(&e1, &e2);
     let mut iterations = 0;
-    loop {
+    // Ends converged (`false`) or stalled (`true`).
+    let stuck = loop {
         let c1 = a1.abs().max(e1.tau.abs() + e2.tau.abs());
         let c2 = sigma_t.abs().max(e1.sigma.abs() + e2.sigma.abs());
         if r.0.abs() <= opts.tolerance * c1 && r.1.abs() <= opts.tolerance * c2 {
-            return accept(x1, x2, &e1, &e2, r, iterations, opts);
+            break false;
         }
         if iterations >= opts.max_iterations {
             return Err(CtrlError::NoConvergence {
@@ -299,65 +300,79 @@ pub fn solve_antagonistic_with<T: Transmission + ?Sized>(
                     && (y2 - x2).abs() <= 4.0 * f64::EPSILON * x2.abs();
                 (x1, x2, e1, e2, r) = (y1, y2, f1, f2, ry);
                 if tiny_step {
-                    return stalled(x1, x2, &e1, &e2, r, iterations, a1, sigma_t, opts);
+                    break true;
                 }
             }
-            None => return stalled(x1, x2, &e1, &e2, r, iterations, a1, sigma_t, opts),
+            None => break true,
         }
+    };
+    let it = Iterate {
+        x1,
+        x2,
+        e1,
+        e2,
+        r,
+        iterations,
+    };
+    if stuck {
+        stalled(&it, a1, sigma_t, opts)
+    } else {
+        accept(&it, opts)
     }
+}
+
+/// The last iterate of the Newton solve of (40): the deformations, the characteristic
+/// there, the residual and the iterations spent.
+#[derive(Clone, Copy)]
+struct Iterate {
+    x1: f64,
+    x2: f64,
+    e1: TransmissionEval,
+    e2: TransmissionEval,
+    r: (f64, f64),
+    iterations: usize,
 }
 
 /// The iteration cannot make progress: accept at the rounding floor (relative residual
 /// ≤ 1e-10), otherwise report non-convergence.
-#[allow(clippy::too_many_arguments)]
 fn stalled(
-    x1: f64,
-    x2: f64,
-    e1: &TransmissionEval,
-    e2: &TransmissionEval,
-    r: (f64, f64),
-    iterations: usize,
+    it: &Iterate,
     a1: f64,
     sigma_t: f64,
     opts: &NewtonOptions,
 ) -> Result<AntagonisticSolution> {
+    let Iterate { e1, e2, r, .. } = it;
     let c1 = a1.abs().max(e1.tau.abs() + e2.tau.abs());
     let c2 = sigma_t.abs().max(e1.sigma.abs() + e2.sigma.abs());
     let floor = 1e-10_f64.max(opts.tolerance);
     if r.0.abs() <= floor * c1 && r.1.abs() <= floor * c2 {
-        accept(x1, x2, e1, e2, r, iterations, opts)
+        accept(it, opts)
     } else {
-        let (_, rel) = relative_det(&matrix_of(e1, e2));
-        if rel <= opts.solution_singular_tolerance {
-            Err(CtrlError::Singular { what: MATRIX_A })
-        } else {
-            Err(CtrlError::NoConvergence {
-                iterations,
-                residual: r.0.hypot(r.1),
-            })
-        }
+        check_solution_nonsingular(it, opts)?;
+        Err(CtrlError::NoConvergence {
+            iterations: it.iterations,
+            residual: r.0.hypot(r.1),
+        })
     }
 }
 
-fn accept(
-    x1: f64,
-    x2: f64,
-    e1: &TransmissionEval,
-    e2: &TransmissionEval,
-    r: (f64, f64),
-    iterations: usize,
-    opts: &NewtonOptions,
-) -> Result<AntagonisticSolution> {
-    let (_, rel) = relative_det(&matrix_of(e1, e2));
+fn accept(it: &Iterate, opts: &NewtonOptions) -> Result<AntagonisticSolution> {
+    check_solution_nonsingular(it, opts)?;
+    Ok(AntagonisticSolution {
+        phi10: it.x1,
+        phi20: it.x2,
+        iterations: it.iterations,
+        residual: it.r.0.hypot(it.r.1),
+    })
+}
+
+/// `Singular` when 𝒜 at the iterate is below [`NewtonOptions::solution_singular_tolerance`].
+fn check_solution_nonsingular(it: &Iterate, opts: &NewtonOptions) -> Result<()> {
+    let (_, rel) = relative_det(&matrix_of(&it.e1, &it.e2));
     if rel <= opts.solution_singular_tolerance {
         return Err(CtrlError::Singular { what: MATRIX_A });
     }
-    Ok(AntagonisticSolution {
-        phi10: x1,
-        phi20: x2,
-        iterations,
-        residual: r.0.hypot(r.1),
-    })
+    Ok(())
 }
 
 /// Warm-started solver of system (40) for one antagonistic joint (Sect. 5 of
