@@ -51,6 +51,12 @@ pub(crate) fn check_params(what: &'static str, x: &[f64], n: usize, strict: bool
             got: x.len(),
         });
     }
+    check_elements(what, x, strict)
+}
+
+/// Every element finite and `> 0` (`strict`) or `≥ 0`; the error names the element
+/// (`B[2]`).
+pub(crate) fn check_elements(what: &str, x: &[f64], strict: bool) -> Result<()> {
     for (i, v) in x.iter().enumerate() {
         let (ok, reason) = if strict {
             (*v > 0.0, "must be finite and > 0")
@@ -112,3 +118,25 @@ macro_rules! izip {
     };
 }
 pub(crate) use izip;
+
+/// Accessors that hand out a reference to a field (or to a field of a field):
+///
+/// ```text
+/// getters! {
+///     /// Docs.
+///     #[must_use] pub fn name -> Type = field.path;
+/// }
+/// ```
+///
+/// is `pub fn name(&self) -> &Type { &self.field.path }` with the docs and attributes given.
+macro_rules! getters {
+    ($($(#[$attr:meta])* $vis:vis fn $name:ident -> $ty:ty = $($field:ident).+;)*) => {
+        $(
+            $(#[$attr])*
+            $vis fn $name(&self) -> &$ty {
+                &self.$($field).+
+            }
+        )*
+    };
+}
+pub(crate) use getters;

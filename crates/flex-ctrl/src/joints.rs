@@ -11,8 +11,8 @@ use std::sync::Arc;
 
 use nalgebra::DVector;
 
-use crate::check::check_params;
-use crate::error::Result;
+use crate::check::{check_params, getters};
+use crate::error::{CtrlError, Result};
 use crate::transmission::Transmission;
 
 /// A per-joint flexibility characteristic τ_e(φ) shared between controllers and plants
@@ -122,33 +122,31 @@ impl<const M: usize> TransmissionJoints<M> {
         self.transmissions.is_empty()
     }
 
+    /// The characteristic of joint `j`, or a `DimensionMismatch` instead of a panic.
+    pub(crate) fn transmission(&self, j: usize) -> Result<&SharedTransmission> {
+        self.transmissions
+            .get(j)
+            .ok_or(CtrlError::DimensionMismatch {
+                what: "transmissions",
+                expected: j + 1,
+                got: self.transmissions.len(),
+            })
+    }
+
     /// Motors per joint, M.
     #[must_use]
     pub fn motors(&self) -> usize {
         M
     }
 
-    /// The characteristics τ_e,j (n).
-    #[must_use]
-    pub fn transmissions(&self) -> &[SharedTransmission] {
-        &self.transmissions
-    }
-
-    /// Motor inertias B (M·n, motor-major).
-    #[must_use]
-    pub fn motor_inertia(&self) -> &DVector<f64> {
-        &self.b
-    }
-
-    /// Link damping D_q (n).
-    #[must_use]
-    pub fn link_damping(&self) -> &DVector<f64> {
-        &self.d_q
-    }
-
-    /// Motor damping D_θ (M·n, motor-major).
-    #[must_use]
-    pub fn motor_damping(&self) -> &DVector<f64> {
-        &self.d_theta
+    getters! {
+        /// The characteristics τ_e,j (n).
+        #[must_use] pub fn transmissions -> [SharedTransmission] = transmissions;
+        /// Motor inertias B (M·n, motor-major).
+        #[must_use] pub fn motor_inertia -> DVector<f64> = b;
+        /// Link damping D_q (n).
+        #[must_use] pub fn link_damping -> DVector<f64> = d_q;
+        /// Motor damping D_θ (M·n, motor-major).
+        #[must_use] pub fn motor_damping -> DVector<f64> = d_theta;
     }
 }

@@ -217,20 +217,29 @@ fn write(out: &mut [f64], v: &DVector<f64>) -> Result<()> {
     Ok(())
 }
 
-/// `ElasticLaw` for a law whose output is `compute(&s, …)`; `$call` maps (law, state,
-/// command) to the `Result<&DVector<f64>>` of its own API.
-macro_rules! elastic_law {
-    ($ty:ty, $kind:literal, |$law:ident, $s:ident, $cmd:ident| $call:expr $(, reset = $reset:ident)?) => {
-        impl ElasticLaw for $ty {
+/// `impl $tr for $ty` of a law whose output is `compute(&s, …)`: `$call` maps (law, state,
+/// command) to the `Result<&DVector<f64>>` of its own API; `motors` (for [`AntagonisticLaw`])
+/// maps the law to m.
+macro_rules! law_impl {
+    (
+        $tr:ident, $state:ident, $ty:ty, $kind:literal,
+        $(motors = |$ml:ident| $motors:expr,)?
+        |$law:ident, $s:ident, $cmd:ident| $call:expr $(, reset = $reset:ident)?
+    ) => {
+        impl $tr for $ty {
             fn kind(&self) -> &'static str {
                 $kind
             }
             fn nv(&self) -> usize {
                 <$ty>::nv(self)
             }
+            $(fn motors(&self) -> usize {
+                let $ml = self;
+                $motors
+            })?
             fn compute_into(
                 &mut self,
-                $s: &ElasticState<'_>,
+                $s: &$state<'_>,
                 $cmd: &Command<'_>,
                 tau: &mut [f64],
             ) -> Result<()> {
@@ -243,6 +252,50 @@ macro_rules! elastic_law {
         }
     };
 }
+
+/// `ElasticLaw` for a law whose output is `compute(&s, …)`; `$call` maps (law, state,
+/// command) to the `Result<&DVector<f64>>` of its own API.
+macro_rules! elastic_law {
+    ($ty:ty, $kind:literal, $($rest:tt)*) => {
+        law_impl!(ElasticLaw, ElasticState, $ty, $kind, $($rest)*);
+    };
+}
+
+/// `AntagonisticLaw` for a law with `compute_or_zero(&s, tau0)` and m = `motors`.
+macro_rules! antagonistic_law {
+    ($ty:ty, $kind:literal, motors = |$ml:ident| $motors:expr $(, reset = $reset:ident)?) => {
+        law_impl!(
+            AntagonisticLaw, AntagonisticState, $ty, $kind,
+            motors = |$ml| $motors,
+            |law, s, cmd| law.compute_or_zero(s, cmd.tau0)
+            $(, reset = $reset)?
+        );
+    };
+}
+
+/// `compute_or_zero` of a cancellation law (for the law traits of this module): its
+/// `compute(&s, tau0)` leaves the torque in `self.tau`, and `self.zeros` is a zero vector
+/// of the size of τ₀.
+macro_rules! compute_or_zero {
+    ($state:ident) => {
+        /// [`Self::compute`] with τ₀ = 0 when `tau0` is `None` (for the law traits of
+        /// [`crate::law`]).
+        pub(crate) fn compute_or_zero(
+            &mut self,
+            s: &$state<'_>,
+            tau0: Option<&[f64]>,
+        ) -> Result<&DVector<f64>> {
+            // `compute` does not touch `zeros`: take it out for the call (a move, no allocation).
+            let zeros = core::mem::take(&mut self.zeros);
+            let done = self
+                .compute(s, tau0.unwrap_or(zeros.as_slice()))
+                .map(|_| ());
+            self.zeros = zeros;
+            done.map(|()| &self.tau)
+        }
+    };
+}
+pub(crate) use compute_or_zero;
 
 elastic_law!(
     GravityCancellation,
@@ -275,48 +328,17 @@ elastic_law!(
     reset = reset
 );
 
-impl AntagonisticLaw for VsaCancellation {
-    fn kind(&self) -> &'static str {
-        "vsa_cancellation"
-    }
-    fn nv(&self) -> usize {
-        VsaCancellation::nv(self)
-    }
-    fn motors(&self) -> usize {
-        2
-    }
-    fn compute_into(
-        &mut self,
-        s: &AntagonisticState<'_>,
-        cmd: &Command<'_>,
-        tau: &mut [f64],
-    ) -> Result<()> {
-        write(tau, self.compute_or_zero(s, cmd.tau0)?)
-    }
-    fn reset(&mut self) {
-        VsaCancellation::reset(self);
-    }
-}
-
-impl AntagonisticLaw for AntagonisticConstantCancellation {
-    fn kind(&self) -> &'static str {
-        "antagonistic_constant_cancellation"
-    }
-    fn nv(&self) -> usize {
-        AntagonisticConstantCancellation::nv(self)
-    }
-    fn motors(&self) -> usize {
-        AntagonisticConstantCancellation::motors(self)
-    }
-    fn compute_into(
-        &mut self,
-        s: &AntagonisticState<'_>,
-        cmd: &Command<'_>,
-        tau: &mut [f64],
-    ) -> Result<()> {
-        write(tau, self.compute_or_zero(s, cmd.tau0)?)
-    }
-}
+antagonistic_law!(
+    VsaCancellation,
+    "vsa_cancellation",
+    motors = |_law| 2,
+    reset = reset
+);
+antagonistic_law!(
+    AntagonisticConstantCancellation,
+    "antagonistic_constant_cancellation",
+    motors = |law| AntagonisticConstantCancellation::motors(law)
+);
 
 impl<S: StiffnessDynamics> VariableStiffnessLaw for VariableStiffnessFl<S> {
     fn kind(&self) -> &'static str {

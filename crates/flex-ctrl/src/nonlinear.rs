@@ -66,15 +66,15 @@
 //! [`crate::Linear`], and the safeguarded Newton iteration of [`solve_deformation`]
 //! otherwise, warm-started from the previous φ₀ of the same joint.
 
-use flex_dyn::{Data, Model, gravity_derivatives};
+use flex_dyn::Model;
 use nalgebra::DVector;
 
-use crate::check::{at, check_input, check_output, put};
+use crate::check::{at, check_input, check_output, getters, put};
 use crate::elastic::ElasticState;
-use crate::elastic::state::link_acceleration;
+use crate::elastic::state::{GravityWork, LinkSample};
 use crate::error::{CtrlError, Result};
 pub use crate::joints::{NonlinearJoints, SharedTransmission};
-use crate::transmission::{TransmissionEval, solve_deformation};
+use crate::transmission::{TransmissionEval, eval_at, solve_deformation};
 
 /// Dynamic gravity cancellation for n joints with nonlinear flexibility: eq. (26) of
 /// 000_daacad520e10b47d.txt generalised to n joints (derivation in the module docs),
@@ -93,12 +93,9 @@ use crate::transmission::{TransmissionEval, solve_deformation};
 /// nothing, never panics, rejects non-finite/mis-sized inputs and never returns NaN/inf.
 #[derive(Debug, Clone)]
 pub struct NonlinearCancellation {
-    model: Model,
+    work: GravityWork,
     joints: NonlinearJoints,
-    data: Data,
     eval: Vec<TransmissionEval>,
-    tau_link: DVector<f64>,
-    qdd: DVector<f64>,
     phi0: DVector<f64>,
     dphi0: DVector<f64>,
     alpha_g: DVector<f64>,
@@ -125,12 +122,9 @@ impl NonlinearCancellation {
             });
         }
         Ok(Self {
-            model: model.clone(),
+            work: GravityWork::new(model),
             joints: joints.clone(),
-            data: Data::new(model),
             eval: vec![TransmissionEval::default(); n],
-            tau_link: DVector::zeros(n),
-            qdd: DVector::zeros(n),
             phi0: DVector::zeros(n),
             dphi0: DVector::zeros(n),
             alpha_g: DVector::zeros(n),
@@ -145,7 +139,7 @@ impl NonlinearCancellation {
     /// Number of joints.
     #[must_use]
     pub fn nv(&self) -> usize {
-        self.model.nv()
+        self.work.model.nv()
     }
 
     /// Forget the previous φ₀ (the next Newton solve starts from the measured φ).
@@ -176,20 +170,11 @@ impl NonlinearCancellation {
         {
             *e = t.eval(q - th)?;
         }
-        for (tl, e) in self.tau_link.iter_mut().zip(&self.eval) {
+        for (tl, e) in self.work.tau_link.as_mut_slice().iter_mut().zip(&self.eval) {
             *tl = e.tau;
         }
         // q̈ from (22), then g, ġ, g̈ along (q, q̇, q̈).
-        link_acceleration(
-            &self.model,
-            &mut self.data,
-            s.q,
-            s.dq,
-            &self.joints.d_q,
-            &self.tau_link,
-            &mut self.qdd,
-        )?;
-        gravity_derivatives(&self.model, &mut self.data, s.q, s.dq, self.qdd.as_slice())?;
+        self.work.update(s.q, s.dq, &self.joints.d_q)?;
         for i in 0..n {
             self.joint(s, tau0, i)?;
         }
@@ -204,33 +189,14 @@ impl NonlinearCancellation {
 
     /// Eqs. (28), (30) and (26) for joint `i` (q̈ and g, ġ, g̈ already computed).
     fn joint(&mut self, s: &ElasticState<'_>, tau0: &[f64], i: usize) -> Result<()> {
-        let t = self
-            .joints
-            .transmissions
-            .get(i)
-            .ok_or(CtrlError::DimensionMismatch {
-                what: "transmissions",
-                expected: i + 1,
-                got: self.joints.transmissions.len(),
-            })?;
-        let e = self
-            .eval
-            .get(i)
-            .copied()
-            .ok_or(CtrlError::DimensionMismatch {
-                what: "evaluations",
-                expected: i + 1,
-                got: self.eval.len(),
-            })?;
+        let t = self.joints.transmission(i)?;
+        let e = eval_at(&self.eval, i)?;
         let q = at(s.q, i, "q")?;
         let th = at(s.theta, i, "theta")?;
         let dq = at(s.dq, i, "dq")?;
         let dth = at(s.dtheta, i, "dtheta")?;
         let t0 = at(tau0, i, "tau0")?;
-        let g = at(self.data.g.as_slice(), i, "g")?;
-        let dg = at(self.data.dg.as_slice(), i, "dg")?;
-        let ddg = at(self.data.ddg.as_slice(), i, "ddg")?;
-        let qdd = at(self.qdd.as_slice(), i, "qdd")?;
+        let LinkSample { g, dg, ddg, qdd } = self.work.joint(i)?;
         let b = at(self.joints.b.as_slice(), i, "B")?;
         let d_theta = at(self.joints.d_theta.as_slice(), i, "D_theta")?;
         let phi = q - th;
@@ -275,86 +241,31 @@ impl NonlinearCancellation {
         Ok(())
     }
 
-    /// [`Self::compute`] with τ₀ = 0 when `tau0` is `None` (for the law traits of
-    /// [`crate::law`]).
-    pub(crate) fn compute_or_zero(
-        &mut self,
-        s: &ElasticState<'_>,
-        tau0: Option<&[f64]>,
-    ) -> Result<&DVector<f64>> {
-        // `compute` does not touch `zeros`: take it out for the call (a move, no allocation).
-        let zeros = core::mem::take(&mut self.zeros);
-        let done = self
-            .compute(s, tau0.unwrap_or(zeros.as_slice()))
-            .map(|_| ());
-        self.zeros = zeros;
-        done.map(|()| &self.tau)
-    }
+    crate::law::compute_or_zero!(ElasticState);
 
-    /// The scaling α_g = σ(φ₀)/σ(φ) of τ₀ in (26) (per joint), of the last call.
-    #[must_use]
-    pub fn alpha_g(&self) -> &DVector<f64> {
-        &self.alpha_g
-    }
-
-    /// τ_g of (26), τ = τ_g + α_g τ₀, of the last call.
-    #[must_use]
-    pub fn gravity_torque(&self) -> &DVector<f64> {
-        &self.tau_g
-    }
-
-    /// The gravity-free target deformations φ₀ of (28) of the last call
-    /// (θ₀ = q − φ₀).
-    #[must_use]
-    pub fn phi0(&self) -> &DVector<f64> {
-        &self.phi0
-    }
-
-    /// Their rates φ̇₀ of (30) of the last call (θ̇₀ = q̇ − φ̇₀).
-    #[must_use]
-    pub fn dphi0(&self) -> &DVector<f64> {
-        &self.dphi0
-    }
-
-    /// Newton iterations spent on (28) per joint in the last call (0 for closed forms).
-    #[must_use]
-    pub fn iterations(&self) -> &[usize] {
-        &self.iterations
-    }
-
-    /// q̈ of the last call (from the link equation (22)).
-    #[must_use]
-    pub fn link_acceleration(&self) -> &DVector<f64> {
-        &self.qdd
-    }
-
-    /// g(q) of the last call.
-    #[must_use]
-    pub fn gravity(&self) -> &DVector<f64> {
-        &self.data.g
-    }
-
-    /// ġ of the last call.
-    #[must_use]
-    pub fn gravity_rate(&self) -> &DVector<f64> {
-        &self.data.dg
-    }
-
-    /// g̈ of the last call.
-    #[must_use]
-    pub fn gravity_acceleration(&self) -> &DVector<f64> {
-        &self.data.ddg
-    }
-
-    /// The joint parameters.
-    #[must_use]
-    pub fn joints(&self) -> &NonlinearJoints {
-        &self.joints
-    }
-
-    /// The model.
-    #[must_use]
-    pub fn model(&self) -> &Model {
-        &self.model
+    getters! {
+        /// The scaling α_g = σ(φ₀)/σ(φ) of τ₀ in (26) (per joint), of the last call.
+        #[must_use] pub fn alpha_g -> DVector<f64> = alpha_g;
+        /// τ_g of (26), τ = τ_g + α_g τ₀, of the last call.
+        #[must_use] pub fn gravity_torque -> DVector<f64> = tau_g;
+        /// The gravity-free target deformations φ₀ of (28) of the last call
+        /// (θ₀ = q − φ₀).
+        #[must_use] pub fn phi0 -> DVector<f64> = phi0;
+        /// Their rates φ̇₀ of (30) of the last call (θ̇₀ = q̇ − φ̇₀).
+        #[must_use] pub fn dphi0 -> DVector<f64> = dphi0;
+        /// Newton iterations spent on (28) per joint in the last call (0 for closed forms).
+        #[must_use] pub fn iterations -> [usize] = iterations;
+        /// q̈ of the last call (from the link equation (22)).
+        #[must_use] pub fn link_acceleration -> DVector<f64> = work.qdd;
+        /// g(q) of the last call.
+        #[must_use] pub fn gravity -> DVector<f64> = work.data.g;
+        /// ġ of the last call.
+        #[must_use] pub fn gravity_rate -> DVector<f64> = work.data.dg;
+        /// g̈ of the last call.
+        #[must_use] pub fn gravity_acceleration -> DVector<f64> = work.data.ddg;
+        /// The joint parameters.
+        #[must_use] pub fn joints -> NonlinearJoints = joints;
+        /// The model.
+        #[must_use] pub fn model -> Model = work.model;
     }
 }

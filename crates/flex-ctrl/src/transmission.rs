@@ -77,6 +77,15 @@ impl TransmissionEval {
     }
 }
 
+/// `e[i]`, or a `DimensionMismatch` instead of a panic.
+pub(crate) fn eval_at(e: &[TransmissionEval], i: usize) -> Result<TransmissionEval> {
+    e.get(i).copied().ok_or(CtrlError::DimensionMismatch {
+        what: "evaluations",
+        expected: i + 1,
+        got: e.len(),
+    })
+}
+
 /// A flexibility characteristic τ_e(φ) of an elastic transmission (eqs. (22)–(23) of
 /// 000_daacad520e10b47d.txt), object safe (`&dyn Transmission` works).
 ///
@@ -492,14 +501,7 @@ pub fn solve_deformation<T: Transmission + ?Sized>(
     a: f64,
     guess: f64,
 ) -> Result<(f64, usize)> {
-    if !a.is_finite() {
-        return Err(CtrlError::NonFinite {
-            what: "a (right-hand side of eq. (28))",
-        });
-    }
-    if !guess.is_finite() {
-        return Err(CtrlError::NonFinite { what: "guess" });
-    }
+    check_deformation_inputs(a, guess)?;
     if let Some(r) = t.closed_form_deformation(a) {
         return r.map(|x| (x, 0));
     }
@@ -516,14 +518,7 @@ pub fn newton_deformation<T: Transmission + ?Sized>(
     a: f64,
     guess: f64,
 ) -> Result<(f64, usize)> {
-    if !a.is_finite() {
-        return Err(CtrlError::NonFinite {
-            what: "a (right-hand side of eq. (28))",
-        });
-    }
-    if !guess.is_finite() {
-        return Err(CtrlError::NonFinite { what: "guess" });
-    }
+    check_deformation_inputs(a, guess)?;
     let (dlo, dhi) = t.domain();
     // Bracket: τ_e(lo) < a < τ_e(hi); starts as the (open) domain.
     let mut lo = dlo;
@@ -597,6 +592,19 @@ pub fn newton_deformation<T: Transmission + ?Sized>(
         iterations: DEFORMATION_MAX_ITERATIONS,
         residual: residual.abs(),
     })
+}
+
+/// `a` and `guess` of [`solve_deformation`] / [`newton_deformation`] must be finite.
+fn check_deformation_inputs(a: f64, guess: f64) -> Result<()> {
+    if !a.is_finite() {
+        return Err(CtrlError::NonFinite {
+            what: "a (right-hand side of eq. (28))",
+        });
+    }
+    if !guess.is_finite() {
+        return Err(CtrlError::NonFinite { what: "guess" });
+    }
+    Ok(())
 }
 
 /// A point strictly inside the open interval (lo, hi).

@@ -27,12 +27,12 @@
 //! Every `compute` here allocates nothing, never panics, rejects non-finite/mis-sized
 //! inputs and never returns NaN/inf.
 
-use flex_dyn::{Data, Model, gravity_derivatives};
+use flex_dyn::Model;
 use nalgebra::DVector;
 
 use crate::antagonistic::AntagonisticState;
-use crate::check::{at, check_input, check_output, check_params, put};
-use crate::elastic::state::link_acceleration;
+use crate::check::{at, check_input, check_output, check_params, getters, put};
+use crate::elastic::state::GravityWork;
 use crate::error::{CtrlError, Result};
 
 /// Parameters of n joints each driven by m motors through linear transmissions of constant
@@ -115,28 +115,15 @@ impl ConstantAntagonisticDrives {
         self.motors
     }
 
-    /// Stiffnesses K (m·n, motor-major).
-    #[must_use]
-    pub fn stiffness(&self) -> &DVector<f64> {
-        &self.k
-    }
-
-    /// Motor inertias B (m·n, motor-major).
-    #[must_use]
-    pub fn motor_inertia(&self) -> &DVector<f64> {
-        &self.b
-    }
-
-    /// Link damping D_q (n).
-    #[must_use]
-    pub fn link_damping(&self) -> &DVector<f64> {
-        &self.d_q
-    }
-
-    /// Motor damping D_θ (m·n, motor-major).
-    #[must_use]
-    pub fn motor_damping(&self) -> &DVector<f64> {
-        &self.d_theta
+    getters! {
+        /// Stiffnesses K (m·n, motor-major).
+        #[must_use] pub fn stiffness -> DVector<f64> = k;
+        /// Motor inertias B (m·n, motor-major).
+        #[must_use] pub fn motor_inertia -> DVector<f64> = b;
+        /// Link damping D_q (n).
+        #[must_use] pub fn link_damping -> DVector<f64> = d_q;
+        /// Motor damping D_θ (m·n, motor-major).
+        #[must_use] pub fn motor_damping -> DVector<f64> = d_theta;
     }
 }
 
@@ -160,12 +147,9 @@ impl ConstantAntagonisticDrives {
 /// gravity-free robot under τ₀ and the outputs (50) coincide (θ − θ₀ = β g(q)).
 #[derive(Debug, Clone)]
 pub struct AntagonisticConstantCancellation {
-    model: Model,
+    work: GravityWork,
     drives: ConstantAntagonisticDrives,
     beta: DVector<f64>,
-    data: Data,
-    tau_link: DVector<f64>,
-    qdd: DVector<f64>,
     tau_g: DVector<f64>,
     tau: DVector<f64>,
     /// Kept at zero (τ₀ = 0 for the law traits).
@@ -253,15 +237,11 @@ impl AntagonisticConstantCancellation {
     }
 
     fn build(model: &Model, drives: &ConstantAntagonisticDrives, beta: DVector<f64>) -> Self {
-        let n = model.nv();
-        let mn = drives.motors * n;
+        let mn = drives.motors * model.nv();
         Self {
-            model: model.clone(),
+            work: GravityWork::new(model),
             drives: drives.clone(),
             beta,
-            data: Data::new(model),
-            tau_link: DVector::zeros(n),
-            qdd: DVector::zeros(n),
             tau_g: DVector::zeros(mn),
             tau: DVector::zeros(mn),
             zeros: DVector::zeros(mn),
@@ -271,7 +251,7 @@ impl AntagonisticConstantCancellation {
     /// Number of joints n.
     #[must_use]
     pub fn nv(&self) -> usize {
-        self.model.nv()
+        self.work.model.nv()
     }
 
     /// Motors per joint m.
@@ -305,19 +285,10 @@ impl AntagonisticConstantCancellation {
                 let k = at(self.drives.k.as_slice(), i * n + j, "K")?;
                 t += k * (q - at(s.theta, i * n + j, "theta")?);
             }
-            put(self.tau_link.as_mut_slice(), j, t, "tau_link")?;
+            put(self.work.tau_link.as_mut_slice(), j, t, "tau_link")?;
         }
-        link_acceleration(
-            &self.model,
-            &mut self.data,
-            s.q,
-            s.dq,
-            &self.drives.d_q,
-            &self.tau_link,
-            &mut self.qdd,
-        )?;
-        let (g, dg, ddg) =
-            gravity_derivatives(&self.model, &mut self.data, s.q, s.dq, self.qdd.as_slice())?;
+        self.work.update(s.q, s.dq, &self.drives.d_q)?;
+        let (g, dg, ddg) = (&self.work.data.g, &self.work.data.dg, &self.work.data.ddg);
         for (idx, ((((tg, t), beta), t0), ((k, b), d))) in self
             .tau_g
             .iter_mut()
@@ -345,50 +316,19 @@ impl AntagonisticConstantCancellation {
         Ok(&self.tau)
     }
 
-    /// [`Self::compute`] with τ₀ = 0 when `tau0` is `None` (for the law traits of
-    /// [`crate::law`]).
-    pub(crate) fn compute_or_zero(
-        &mut self,
-        s: &AntagonisticState<'_>,
-        tau0: Option<&[f64]>,
-    ) -> Result<&DVector<f64>> {
-        // `compute` does not touch `zeros`: take it out for the call (a move, no allocation).
-        let zeros = core::mem::take(&mut self.zeros);
-        let done = self
-            .compute(s, tau0.unwrap_or(zeros.as_slice()))
-            .map(|_| ());
-        self.zeros = zeros;
-        done.map(|()| &self.tau)
-    }
+    crate::law::compute_or_zero!(AntagonisticState);
 
-    /// τ_g of (55)/(56) of the last call (m·n, motor-major).
-    #[must_use]
-    pub fn gravity_torque(&self) -> &DVector<f64> {
-        &self.tau_g
-    }
-
-    /// q̈ of the last call (link equation (44), n-DoF).
-    #[must_use]
-    pub fn link_acceleration(&self) -> &DVector<f64> {
-        &self.qdd
-    }
-
-    /// g(q) of the last call.
-    #[must_use]
-    pub fn gravity(&self) -> &DVector<f64> {
-        &self.data.g
-    }
-
-    /// The drives.
-    #[must_use]
-    pub fn drives(&self) -> &ConstantAntagonisticDrives {
-        &self.drives
-    }
-
-    /// The model.
-    #[must_use]
-    pub fn model(&self) -> &Model {
-        &self.model
+    getters! {
+        /// τ_g of (55)/(56) of the last call (m·n, motor-major).
+        #[must_use] pub fn gravity_torque -> DVector<f64> = tau_g;
+        /// q̈ of the last call (link equation (44), n-DoF).
+        #[must_use] pub fn link_acceleration -> DVector<f64> = work.qdd;
+        /// g(q) of the last call.
+        #[must_use] pub fn gravity -> DVector<f64> = work.data.g;
+        /// The drives.
+        #[must_use] pub fn drives -> ConstantAntagonisticDrives = drives;
+        /// The model.
+        #[must_use] pub fn model -> Model = work.model;
     }
 }
 

@@ -33,16 +33,16 @@
 //! Every `compute` here allocates nothing, never panics, rejects non-finite/mis-sized
 //! inputs and never returns NaN/inf.
 
-use flex_dyn::{Data, Model, gravity_derivatives};
+use flex_dyn::Model;
 use nalgebra::DVector;
 
 use crate::antagonistic::AntagonisticState;
 use crate::antagonistic::solver::{AntagonisticNewton, MATRIX_A, Mat2, NewtonOptions, solve_mat2};
-use crate::check::{at, check_input, check_output, put};
-use crate::elastic::state::link_acceleration;
+use crate::check::{at, check_input, check_output, getters, put};
+use crate::elastic::state::{GravityWork, LinkSample};
 use crate::error::{CtrlError, Result};
-use crate::joints::{SharedTransmission, VsaJoints};
-use crate::transmission::TransmissionEval;
+use crate::joints::VsaJoints;
+use crate::transmission::{TransmissionEval, eval_at};
 
 /// Dynamic gravity cancellation for n variable-stiffness antagonistic joints: the law (39)
 /// of 000_daacad520e10b47d.txt generalised to n joints (derivation in the module docs),
@@ -71,13 +71,10 @@ use crate::transmission::TransmissionEval;
 /// |q| < asin(21/245.25) ≈ 0.086 rad (see `tests/antagonistic_control_vsa.rs`).
 #[derive(Debug, Clone)]
 pub struct VsaCancellation {
-    model: Model,
+    work: GravityWork,
     joints: VsaJoints,
-    data: Data,
     newton: Vec<AntagonisticNewton>,
     eval: Vec<TransmissionEval>,
-    tau_link: DVector<f64>,
-    qdd: DVector<f64>,
     phi0: DVector<f64>,
     dphi0: DVector<f64>,
     sigma_t: DVector<f64>,
@@ -131,13 +128,10 @@ impl VsaCancellation {
             crate::check::check_param(what, v, v >= 0.0, "must be finite and >= 0")?;
         }
         Ok(Self {
-            model: model.clone(),
+            work: GravityWork::new(model),
             joints: joints.clone(),
-            data: Data::new(model),
             newton: vec![AntagonisticNewton::new(options); n],
             eval: vec![TransmissionEval::default(); 2 * n],
-            tau_link: DVector::zeros(n),
-            qdd: DVector::zeros(n),
             phi0: DVector::zeros(2 * n),
             dphi0: DVector::zeros(2 * n),
             sigma_t: DVector::zeros(n),
@@ -151,7 +145,7 @@ impl VsaCancellation {
     /// Number of joints n.
     #[must_use]
     pub fn nv(&self) -> usize {
-        self.model.nv()
+        self.work.model.nv()
     }
 
     /// Forget the previous solutions of (40): the next call chooses the branch again from the
@@ -186,12 +180,13 @@ impl VsaCancellation {
             .map(|s| *s.options())
             .unwrap_or_default();
         for j in 0..n {
-            let t = transmission(&self.joints.transmissions, j)?;
+            let t = self.joints.transmission(j)?;
             let q = at(s.q, j, "q")?;
             let e1 = t.eval(q - at(s.theta, j, "theta")?)?;
             let e2 = t.eval(q - at(s.theta, n + j, "theta")?)?;
             check_nonsingular(&matrix(&e1, &e2), opts.solution_singular_tolerance)?;
-            put(self.tau_link.as_mut_slice(), j, e1.tau + e2.tau, "tau_link")?;
+            let tau_link = self.work.tau_link.as_mut_slice();
+            put(tau_link, j, e1.tau + e2.tau, "tau_link")?;
             if let Some(e) = self.eval.get_mut(j) {
                 *e = e1;
             }
@@ -199,16 +194,7 @@ impl VsaCancellation {
                 *e = e2;
             }
         }
-        link_acceleration(
-            &self.model,
-            &mut self.data,
-            s.q,
-            s.dq,
-            &self.joints.d_q,
-            &self.tau_link,
-            &mut self.qdd,
-        )?;
-        gravity_derivatives(&self.model, &mut self.data, s.q, s.dq, self.qdd.as_slice())?;
+        self.work.update(s.q, s.dq, &self.joints.d_q)?;
         for j in 0..n {
             self.joint(s, tau0, j)?;
         }
@@ -222,7 +208,7 @@ impl VsaCancellation {
     fn joint(&mut self, s: &AntagonisticState<'_>, tau0: &[f64], j: usize) -> Result<()> {
         let n = self.nv();
         let (j1, j2) = (j, n + j);
-        let t = transmission(&self.joints.transmissions, j)?;
+        let t = self.joints.transmission(j)?;
         let e1 = eval_at(&self.eval, j1)?;
         let e2 = eval_at(&self.eval, j2)?;
         let q = at(s.q, j, "q")?;
@@ -232,10 +218,7 @@ impl VsaCancellation {
         let dth1 = at(s.dtheta, j1, "dtheta")?;
         let dth2 = at(s.dtheta, j2, "dtheta")?;
         let (dphi1, dphi2) = (dq - dth1, dq - dth2);
-        let g = at(self.data.g.as_slice(), j, "g")?;
-        let dg = at(self.data.dg.as_slice(), j, "dg")?;
-        let ddg = at(self.data.ddg.as_slice(), j, "ddg")?;
-        let qdd = at(self.qdd.as_slice(), j, "qdd")?;
+        let LinkSample { g, dg, ddg, qdd } = self.work.joint(j)?;
         let b1 = at(self.joints.b.as_slice(), j1, "B")?;
         let b2 = at(self.joints.b.as_slice(), j2, "B")?;
         let d1 = at(self.joints.d_theta.as_slice(), j1, "D_theta")?;
@@ -311,58 +294,23 @@ impl VsaCancellation {
         Ok(())
     }
 
-    /// [`Self::compute`] with τ₀ = 0 when `tau0` is `None` (for the law traits of
-    /// [`crate::law`]).
-    pub(crate) fn compute_or_zero(
-        &mut self,
-        s: &AntagonisticState<'_>,
-        tau0: Option<&[f64]>,
-    ) -> Result<&DVector<f64>> {
-        // `compute` does not touch `zeros`: take it out for the call (a move, no allocation).
-        let zeros = core::mem::take(&mut self.zeros);
-        let done = self
-            .compute(s, tau0.unwrap_or(zeros.as_slice()))
-            .map(|_| ());
-        self.zeros = zeros;
-        done.map(|()| &self.tau)
-    }
+    crate::law::compute_or_zero!(AntagonisticState);
 
-    /// The target deformations (φ₁₀, φ₂₀) of (40) of the last call (2n: all φ₁₀, then all
-    /// φ₂₀); θ_i0 = q − φ_i0.
-    #[must_use]
-    pub fn phi0(&self) -> &DVector<f64> {
-        &self.phi0
-    }
-
-    /// Their rates (φ̇₁₀, φ̇₂₀) (formula after (43)) of the last call (2n, same layout);
-    /// θ̇_i0 = q̇ − φ̇_i0.
-    #[must_use]
-    pub fn dphi0(&self) -> &DVector<f64> {
-        &self.dphi0
-    }
-
-    /// The device stiffness σ_t = σ(φ₁) + σ(φ₂) (34) per joint at the last call (n).
-    #[must_use]
-    pub fn device_stiffness(&self) -> &DVector<f64> {
-        &self.sigma_t
-    }
-
-    /// Newton iterations spent on (40) per joint at the last call (n), for logging.
-    #[must_use]
-    pub fn iterations(&self) -> &[usize] {
-        &self.iterations
-    }
-
-    /// Residual norm of (40) per joint at the last call (n), for logging.
-    #[must_use]
-    pub fn residuals(&self) -> &[f64] {
-        &self.residuals
-    }
-
-    /// The per-joint warm-started solvers (statistics: `mean_iterations`, `solves`, …).
-    #[must_use]
-    pub fn solvers(&self) -> &[AntagonisticNewton] {
-        &self.newton
+    getters! {
+        /// The target deformations (φ₁₀, φ₂₀) of (40) of the last call (2n: all φ₁₀, then all
+        /// φ₂₀); θ_i0 = q − φ_i0.
+        #[must_use] pub fn phi0 -> DVector<f64> = phi0;
+        /// Their rates (φ̇₁₀, φ̇₂₀) (formula after (43)) of the last call (2n, same layout);
+        /// θ̇_i0 = q̇ − φ̇_i0.
+        #[must_use] pub fn dphi0 -> DVector<f64> = dphi0;
+        /// The device stiffness σ_t = σ(φ₁) + σ(φ₂) (34) per joint at the last call (n).
+        #[must_use] pub fn device_stiffness -> DVector<f64> = sigma_t;
+        /// Newton iterations spent on (40) per joint at the last call (n), for logging.
+        #[must_use] pub fn iterations -> [usize] = iterations;
+        /// Residual norm of (40) per joint at the last call (n), for logging.
+        #[must_use] pub fn residuals -> [f64] = residuals;
+        /// The per-joint warm-started solvers (statistics: `mean_iterations`, `solves`, …).
+        #[must_use] pub fn solvers -> [AntagonisticNewton] = newton;
     }
 
     /// Mean Newton iterations per joint solve since construction, over all joints.
@@ -377,45 +325,16 @@ impl VsaCancellation {
         if solves == 0 { 0.0 } else { it / solves as f64 }
     }
 
-    /// q̈ of the last call (link equation (31), n-DoF).
-    #[must_use]
-    pub fn link_acceleration(&self) -> &DVector<f64> {
-        &self.qdd
+    getters! {
+        /// q̈ of the last call (link equation (31), n-DoF).
+        #[must_use] pub fn link_acceleration -> DVector<f64> = work.qdd;
+        /// g(q) of the last call.
+        #[must_use] pub fn gravity -> DVector<f64> = work.data.g;
+        /// The joint parameters.
+        #[must_use] pub fn joints -> VsaJoints = joints;
+        /// The model.
+        #[must_use] pub fn model -> Model = work.model;
     }
-
-    /// g(q) of the last call.
-    #[must_use]
-    pub fn gravity(&self) -> &DVector<f64> {
-        &self.data.g
-    }
-
-    /// The joint parameters.
-    #[must_use]
-    pub fn joints(&self) -> &VsaJoints {
-        &self.joints
-    }
-
-    /// The model.
-    #[must_use]
-    pub fn model(&self) -> &Model {
-        &self.model
-    }
-}
-
-fn transmission(ts: &[SharedTransmission], j: usize) -> Result<&SharedTransmission> {
-    ts.get(j).ok_or(CtrlError::DimensionMismatch {
-        what: "transmissions",
-        expected: j + 1,
-        got: ts.len(),
-    })
-}
-
-fn eval_at(e: &[TransmissionEval], i: usize) -> Result<TransmissionEval> {
-    e.get(i).copied().ok_or(CtrlError::DimensionMismatch {
-        what: "evaluations",
-        expected: i + 1,
-        got: e.len(),
-    })
 }
 
 /// 𝒜(φ₁, φ₂) of Sect. 5 from two evaluations.

@@ -26,7 +26,7 @@ use flex_dyn::Model;
 use nalgebra::DVector;
 use serde::Deserialize;
 
-use crate::check::check_params;
+use crate::check::{check_params, getters};
 use crate::error::{CtrlError, Result};
 
 /// Diagonal drive parameters of an n-joint elastic robot, eqs. (1–2) of
@@ -145,24 +145,15 @@ impl ElasticDrives {
         self.b.is_empty()
     }
 
-    /// Motor inertias B (diagonal).
-    pub fn motor_inertia(&self) -> &DVector<f64> {
-        &self.b
-    }
-
-    /// Joint stiffnesses K (diagonal).
-    pub fn stiffness(&self) -> &DVector<f64> {
-        &self.k
-    }
-
-    /// Link-side viscous damping D_q (diagonal).
-    pub fn link_damping(&self) -> &DVector<f64> {
-        &self.d_q
-    }
-
-    /// Motor-side viscous damping D_θ (diagonal).
-    pub fn motor_damping(&self) -> &DVector<f64> {
-        &self.d_theta
+    getters! {
+        /// Motor inertias B (diagonal).
+        pub fn motor_inertia -> DVector<f64> = b;
+        /// Joint stiffnesses K (diagonal).
+        pub fn stiffness -> DVector<f64> = k;
+        /// Link-side viscous damping D_q (diagonal).
+        pub fn link_damping -> DVector<f64> = d_q;
+        /// Motor-side viscous damping D_θ (diagonal).
+        pub fn motor_damping -> DVector<f64> = d_theta;
     }
 
     /// Check that these drives fit `model` (one per joint).

@@ -5,6 +5,7 @@
 
 use nalgebra::DVector;
 
+use crate::check::check_elements;
 use crate::error::{CtrlError, Result};
 
 /// Diagonal PD gains K_P, K_D (per joint, each > 0).
@@ -24,17 +25,8 @@ impl PdGains {
                 got: kd.len(),
             });
         }
-        for (what, x) in [("K_P", kp), ("K_D", kd)] {
-            for (i, v) in x.iter().enumerate() {
-                if !v.is_finite() || *v <= 0.0 {
-                    return Err(CtrlError::InvalidParameter {
-                        what: format!("{what}[{i}]"),
-                        value: *v,
-                        reason: "must be finite and > 0",
-                    });
-                }
-            }
-        }
+        check_elements("K_P", kp, true)?;
+        check_elements("K_D", kd, true)?;
         Ok(Self {
             kp: DVector::from_column_slice(kp),
             kd: DVector::from_column_slice(kd),

@@ -3,11 +3,12 @@
 //! and q⁽³⁾ from its time derivative.
 
 use flex_dyn::{
-    Data, Model, cholesky, crba, mass_solve_in_place, nonlinear_effects, rnea_first_derivative,
+    Data, Model, cholesky, crba, gravity_derivatives, mass_solve_in_place, nonlinear_effects,
+    rnea_first_derivative,
 };
 use nalgebra::DVector;
 
-use crate::check::{check_input, check_output};
+use crate::check::{at, check_input, check_output};
 use crate::elastic::drives::ElasticDrives;
 use crate::error::{CtrlError, Result};
 
@@ -95,6 +96,68 @@ pub(crate) fn link_acceleration(
     cholesky(model, data)?;
     mass_solve_in_place(model, data, qdd.as_mut_slice())?;
     check_output("link acceleration", qdd)
+}
+
+/// Workspace of the gravity-cancellation laws whose flexibility torque on the links is
+/// computed by the law ((26), (39), (54) of 000_daacad520e10b47d.txt): the model, q̈ from
+/// the link equation and g, ġ, g̈ along (q, q̇, q̈).
+#[derive(Debug, Clone)]
+pub(crate) struct GravityWork {
+    pub model: Model,
+    /// g, ġ, g̈ (`data.g`, `data.dg`, `data.ddg`) after [`Self::update`].
+    pub data: Data,
+    /// Total flexibility torque on each link; set by the law before [`Self::update`].
+    pub tau_link: DVector<f64>,
+    /// q̈ from the link equation.
+    pub qdd: DVector<f64>,
+}
+
+/// g, ġ, g̈ and q̈ of one joint, from [`GravityWork::joint`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LinkSample {
+    pub g: f64,
+    pub dg: f64,
+    pub ddg: f64,
+    pub qdd: f64,
+}
+
+impl GravityWork {
+    /// Buffers for `model`.
+    pub fn new(model: &Model) -> Self {
+        let n = model.nv();
+        Self {
+            model: model.clone(),
+            data: Data::new(model),
+            tau_link: DVector::zeros(n),
+            qdd: DVector::zeros(n),
+        }
+    }
+
+    /// q̈ from the link equation with `tau_link` ([`link_acceleration`]), then g, ġ, g̈ along
+    /// (q, q̇, q̈).
+    pub fn update(&mut self, q: &[f64], dq: &[f64], d_q: &DVector<f64>) -> Result<()> {
+        link_acceleration(
+            &self.model,
+            &mut self.data,
+            q,
+            dq,
+            d_q,
+            &self.tau_link,
+            &mut self.qdd,
+        )?;
+        gravity_derivatives(&self.model, &mut self.data, q, dq, self.qdd.as_slice())?;
+        Ok(())
+    }
+
+    /// g, ġ, g̈ and q̈ of joint `j` after [`Self::update`].
+    pub fn joint(&self, j: usize) -> Result<LinkSample> {
+        Ok(LinkSample {
+            g: at(self.data.g.as_slice(), j, "g")?,
+            dg: at(self.data.dg.as_slice(), j, "dg")?,
+            ddg: at(self.data.ddg.as_slice(), j, "ddg")?,
+            qdd: at(self.qdd.as_slice(), j, "qdd")?,
+        })
+    }
 }
 
 /// Workspace shared by the elastic-joint laws: q̈ and q⁽³⁾ of the link from the state.

@@ -145,6 +145,7 @@ pub use model::{
 
 use nalgebra::DVector;
 
+use crate::check::check_elements;
 use crate::error::{CtrlError, Result};
 
 // Per-joint access for the laws of this module. Sizes are checked on entry, so the
@@ -175,14 +176,5 @@ pub(super) fn check_positive(what: &str, x: &[f64], n: usize) -> Result<()> {
             got: x.len(),
         });
     }
-    for (i, v) in x.iter().enumerate() {
-        if !v.is_finite() || *v <= 0.0 {
-            return Err(CtrlError::InvalidParameter {
-                what: format!("{what}[{i}]"),
-                value: *v,
-                reason: "must be finite and > 0",
-            });
-        }
-    }
-    Ok(())
+    check_elements(what, x, true)
 }
