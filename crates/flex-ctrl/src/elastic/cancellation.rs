@@ -5,10 +5,10 @@
 use flex_dyn::{Data, Model, gravity_derivatives};
 use nalgebra::DVector;
 
-use crate::check::{check_input, check_output};
+use crate::check::{check_input, check_output, getters};
 use crate::elastic::drives::ElasticDrives;
 use crate::elastic::gains::PdGains;
-use crate::elastic::state::{ElasticState, LinkWork};
+use crate::elastic::state::{ElasticRobot, ElasticState, LinkWork};
 use crate::error::Result;
 
 /// Dynamic gravity cancellation for elastic joints: τ = τ_g + τ₀ (12) with
@@ -23,8 +23,7 @@ use crate::error::Result;
 /// ġ, g̈ come from the O(n) gravity recursion of flex-dyn.
 #[derive(Debug, Clone)]
 pub struct GravityCancellation {
-    model: Model,
-    drives: ElasticDrives,
+    robot: ElasticRobot,
     pub(crate) work: LinkWork,
     tau_g: DVector<f64>,
     tau: DVector<f64>,
@@ -33,11 +32,9 @@ pub struct GravityCancellation {
 impl GravityCancellation {
     /// Build the law for `model` with `drives` (one per joint).
     pub fn new(model: &Model, drives: &ElasticDrives) -> Result<Self> {
-        drives.check_model(model)?;
         let n = model.nv();
         Ok(Self {
-            model: model.clone(),
-            drives: drives.clone(),
+            robot: ElasticRobot::new(model, drives)?,
             work: LinkWork::new(model),
             tau_g: DVector::zeros(n),
             tau: DVector::zeros(n),
@@ -46,7 +43,7 @@ impl GravityCancellation {
 
     /// Number of joints.
     pub fn nv(&self) -> usize {
-        self.model.nv()
+        self.robot.model.nv()
     }
 
     /// The gravity-cancelling torque τ_g of (13) at the measured state.
@@ -57,15 +54,15 @@ impl GravityCancellation {
     }
 
     fn update(&mut self, s: &ElasticState<'_>) -> Result<()> {
-        self.work.link_acceleration(&self.model, &self.drives, s)?;
+        self.work.link_acceleration(&self.robot, s)?;
         let (g, dg, ddg) = gravity_derivatives(
-            &self.model,
+            &self.robot.model,
             &mut self.work.data,
             s.q,
             s.dq,
             self.work.qdd.as_slice(),
         )?;
-        let d = &self.drives;
+        let d = &self.robot.drives;
         for ((out, (g, (dg, ddg))), (k, (b, dth))) in self
             .tau_g
             .as_mut_slice()
@@ -127,29 +124,17 @@ impl GravityCancellation {
         }
     }
 
-    /// q̈ of the last call (from the link equation (1)).
-    pub fn link_acceleration(&self) -> &DVector<f64> {
-        &self.work.qdd
-    }
-
-    /// g(q) of the last call.
-    pub fn gravity(&self) -> &DVector<f64> {
-        &self.work.data.g
-    }
-
-    /// ġ of the last call.
-    pub fn gravity_rate(&self) -> &DVector<f64> {
-        &self.work.data.dg
-    }
-
-    /// The drives.
-    pub fn drives(&self) -> &ElasticDrives {
-        &self.drives
-    }
-
-    /// The model.
-    pub fn model(&self) -> &Model {
-        &self.model
+    getters! {
+        /// q̈ of the last call (from the link equation (1)).
+        pub fn link_acceleration -> DVector<f64> = work.qdd;
+        /// g(q) of the last call.
+        pub fn gravity -> DVector<f64> = work.data.g;
+        /// ġ of the last call.
+        pub fn gravity_rate -> DVector<f64> = work.data.dg;
+        /// The drives.
+        pub fn drives -> ElasticDrives = robot.drives;
+        /// The model.
+        pub fn model -> Model = robot.model;
     }
 }
 
@@ -211,7 +196,7 @@ impl CancellingPd {
         s.check(n)?;
         self.cancel.update(s)?;
         let data = &self.cancel.work.data;
-        let k = self.cancel.drives.stiffness();
+        let k = self.cancel.robot.drives.stiffness();
         for ((((t0, qd), (th, w)), (g, dg)), ((k, kp), kd)) in self
             .tau0
             .as_mut_slice()
@@ -254,7 +239,7 @@ impl CancellingPd {
     /// The desired motor position θ_d = q_d + K⁻¹g(q_d) of the equilibrium (18) (allocates;
     /// not for the control loop).
     pub fn motor_equilibrium(&self) -> Result<DVector<f64>> {
-        let model = &self.cancel.model;
+        let model = &self.cancel.robot.model;
         let mut data = Data::new(model);
         let g = flex_dyn::gravity(model, &mut data, self.q_d.as_slice())?;
         let mut theta = self.q_d.clone();
@@ -262,7 +247,7 @@ impl CancellingPd {
             .as_mut_slice()
             .iter_mut()
             .zip(g.as_slice().iter())
-            .zip(self.cancel.drives.stiffness().as_slice().iter())
+            .zip(self.cancel.robot.drives.stiffness().as_slice().iter())
         {
             *th += g / k;
         }

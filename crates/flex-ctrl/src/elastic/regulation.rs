@@ -132,63 +132,55 @@ macro_rules! baseline_common {
     };
 }
 
-/// Motor PD without gravity compensation: τ = K_P(q_d − θ) − K_D θ̇ (001 slides, "PD control
-/// using only motor variables", θ_d = q_d). Regulates exactly only without gravity.
-#[derive(Debug, Clone)]
-pub struct MotorPd {
-    core: MotorPdCore,
+/// A baseline that is the motor PD of `MotorPdCore::pd` alone: the struct, `new` and
+/// `compute` (target θ_d or q_d, compensation `$comp`).
+macro_rules! plain_baseline {
+    ($(#[$doc:meta])* $name:ident, use_theta_d = $theta_d:literal, comp = $comp:expr) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone)]
+        pub struct $name {
+            core: MotorPdCore,
+        }
+
+        impl $name {
+            /// Build the law towards q_d.
+            pub fn new(
+                model: &Model,
+                drives: &ElasticDrives,
+                gains: &PdGains,
+                q_d: &[f64],
+            ) -> Result<Self> {
+                Ok(Self {
+                    core: MotorPdCore::new(model, drives, gains, q_d)?,
+                })
+            }
+
+            baseline_common!();
+
+            /// Motor torque at the measured state.
+            pub fn compute(&mut self, s: &ElasticState<'_>) -> Result<&DVector<f64>> {
+                self.core.pd(s, $theta_d, $comp)?;
+                Ok(&self.core.tau)
+            }
+        }
+    };
 }
 
-impl MotorPd {
-    /// Build the law towards q_d.
-    pub fn new(
-        model: &Model,
-        drives: &ElasticDrives,
-        gains: &PdGains,
-        q_d: &[f64],
-    ) -> Result<Self> {
-        Ok(Self {
-            core: MotorPdCore::new(model, drives, gains, q_d)?,
-        })
-    }
+plain_baseline!(
+    /// Motor PD without gravity compensation: τ = K_P(q_d − θ) − K_D θ̇ (001 slides, "PD control
+    /// using only motor variables", θ_d = q_d). Regulates exactly only without gravity.
+    MotorPd,
+    use_theta_d = false,
+    comp = Comp::Zero
+);
 
-    baseline_common!();
-
-    /// Motor torque at the measured state.
-    pub fn compute(&mut self, s: &ElasticState<'_>) -> Result<&DVector<f64>> {
-        self.core.pd(s, false, Comp::Zero)?;
-        Ok(&self.core.tau)
-    }
-}
-
-/// PD with constant gravity compensation: τ = K_P(θ_d − θ) − K_D θ̇ + g(q_d),
-/// θ_d = q_d + K⁻¹g(q_d) (001 slides; intro of 000_daacad520e10b47d.txt, ref. \[7\]).
-#[derive(Debug, Clone)]
-pub struct PdConstantGravity {
-    core: MotorPdCore,
-}
-
-impl PdConstantGravity {
-    /// Build the law towards q_d.
-    pub fn new(
-        model: &Model,
-        drives: &ElasticDrives,
-        gains: &PdGains,
-        q_d: &[f64],
-    ) -> Result<Self> {
-        Ok(Self {
-            core: MotorPdCore::new(model, drives, gains, q_d)?,
-        })
-    }
-
-    baseline_common!();
-
-    /// Motor torque at the measured state.
-    pub fn compute(&mut self, s: &ElasticState<'_>) -> Result<&DVector<f64>> {
-        self.core.pd(s, true, Comp::TargetGravity)?;
-        Ok(&self.core.tau)
-    }
-}
+plain_baseline!(
+    /// PD with constant gravity compensation: τ = K_P(θ_d − θ) − K_D θ̇ + g(q_d),
+    /// θ_d = q_d + K⁻¹g(q_d) (001 slides; intro of 000_daacad520e10b47d.txt, ref. \[7\]).
+    PdConstantGravity,
+    use_theta_d = true,
+    comp = Comp::TargetGravity
+);
 
 /// PD with on-line gravity compensation: τ = K_P(θ_d − θ) − K_D θ̇ + g(θ̃),
 /// θ̃ = θ − K⁻¹g(q_d) (001 slides; 000_daacad520e10b47d.txt ref. \[8\]).
@@ -398,6 +390,31 @@ impl PdQuasiStatic {
         }
     }
 
+    /// `step` = −residual, the right-hand side of a Newton or descent step.
+    fn step_from_residual(&mut self) {
+        for (s, r) in self
+            .step
+            .as_mut_slice()
+            .iter_mut()
+            .zip(self.residual.as_slice().iter())
+        {
+            *s = -r;
+        }
+    }
+
+    /// `trial` = q̄ + `lambda`·`step`.
+    fn set_trial(&mut self, lambda: f64) {
+        for ((t, q), s) in self
+            .trial
+            .as_mut_slice()
+            .iter_mut()
+            .zip(self.q_bar.as_slice().iter())
+            .zip(self.step.as_slice().iter())
+        {
+            *t = q + lambda * s;
+        }
+    }
+
     /// Shifted-Hessian descent step from `q_bar` into `trial` (see `newton`).
     fn descent_step(&mut self) -> Result<()> {
         let scale = self.shifted.amax().max(1.0);
@@ -425,26 +442,11 @@ impl PdQuasiStatic {
                 });
             }
         }
-        for (s, r) in self
-            .step
-            .as_mut_slice()
-            .iter_mut()
-            .zip(self.residual.as_slice().iter())
-        {
-            *s = -r;
-        }
+        self.step_from_residual();
         flex_dyn::cholesky_solve_in_place(&self.chol, self.step.as_mut_slice())?;
         let len = self.step.amax();
         let cap = if len > 0.5 { 0.5 / len } else { 1.0 };
-        for ((t, q), s) in self
-            .trial
-            .as_mut_slice()
-            .iter_mut()
-            .zip(self.q_bar.as_slice().iter())
-            .zip(self.step.as_slice().iter())
-        {
-            *t = q + cap * s;
-        }
+        self.set_trial(cap);
         Ok(())
     }
 
@@ -475,14 +477,7 @@ impl PdQuasiStatic {
                     *d += k;
                 }
             }
-            for (s, r) in self
-                .step
-                .as_mut_slice()
-                .iter_mut()
-                .zip(self.residual.as_slice().iter())
-            {
-                *s = -r;
-            }
+            self.step_from_residual();
             self.shifted.copy_from(&self.jac);
             // Newton only where ∂g/∂q + K is positive definite (near a stable quasi-static
             // equilibrium, a local minimum of the potential); elsewhere a descent step.
@@ -495,15 +490,7 @@ impl PdQuasiStatic {
             let mut lambda = 1.0;
             let mut improved = false;
             while newton_ok && lambda >= 1e-4 {
-                for ((t, q), s) in self
-                    .trial
-                    .as_mut_slice()
-                    .iter_mut()
-                    .zip(self.q_bar.as_slice().iter())
-                    .zip(self.step.as_slice().iter())
-                {
-                    *t = q + lambda * s;
-                }
+                self.set_trial(lambda);
                 let trial_norm = self.residual_at(true, theta)?;
                 if trial_norm < norm {
                     norm = trial_norm;

@@ -160,6 +160,25 @@ impl GravityWork {
     }
 }
 
+/// The model of an elastic-joint law and its drives (model (1–2)), checked to fit (one drive
+/// per joint).
+#[derive(Debug, Clone)]
+pub(crate) struct ElasticRobot {
+    pub model: Model,
+    pub drives: ElasticDrives,
+}
+
+impl ElasticRobot {
+    /// `model` and `drives`, or the error of [`ElasticDrives::check_model`].
+    pub fn new(model: &Model, drives: &ElasticDrives) -> Result<Self> {
+        drives.check_model(model)?;
+        Ok(Self {
+            model: model.clone(),
+            drives: drives.clone(),
+        })
+    }
+}
+
 /// Workspace shared by the elastic-joint laws: q̈ and q⁽³⁾ of the link from the state.
 #[derive(Debug, Clone)]
 pub(crate) struct LinkWork {
@@ -190,12 +209,8 @@ impl LinkWork {
     /// q̈ = M⁻¹(K(θ − q) − c − g − D_q q̇), the link equation (1) solved for q̈ (through
     /// [`link_acceleration`] with τ_link = K(q − θ)); leaves the Cholesky factor of M(q) in
     /// `data.chol`.
-    pub fn link_acceleration(
-        &mut self,
-        model: &Model,
-        drives: &ElasticDrives,
-        s: &ElasticState<'_>,
-    ) -> Result<()> {
+    pub fn link_acceleration(&mut self, robot: &ElasticRobot, s: &ElasticState<'_>) -> Result<()> {
+        let (model, drives) = (&robot.model, &robot.drives);
         for (((t, k), q), th) in self
             .tau_link
             .as_mut_slice()
@@ -220,12 +235,8 @@ impl LinkWork {
     /// q⁽³⁾ = M⁻¹(K(θ̇ − q̇) − D_q q̈ − [Ṁq̈ + ṅ]) from the time derivative of (1), where
     /// Ṁq̈ + ṅ = τ̇_rnea(q, q̇, q̈, 0) (one first-order high-order RNEA pass). Call
     /// [`Self::link_acceleration`] first. Overwrites `data.tau` with τ_rnea(q, q̇, q̈).
-    pub fn link_jerk(
-        &mut self,
-        model: &Model,
-        drives: &ElasticDrives,
-        s: &ElasticState<'_>,
-    ) -> Result<()> {
+    pub fn link_jerk(&mut self, robot: &ElasticRobot, s: &ElasticState<'_>) -> Result<()> {
+        let (model, drives) = (&robot.model, &robot.drives);
         rnea_first_derivative(
             model,
             &mut self.data,

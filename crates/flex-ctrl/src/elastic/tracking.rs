@@ -16,10 +16,10 @@
 use flex_dyn::{Data, Model, rnea_derivatives};
 use nalgebra::DVector;
 
-use crate::check::{check_input, check_output, izip};
+use crate::check::{check_input, check_output, getters, izip};
 use crate::elastic::drives::ElasticDrives;
 use crate::elastic::gains::{FlGains, PdGains};
-use crate::elastic::state::{ElasticState, LinkWork};
+use crate::elastic::state::{ElasticRobot, ElasticState, LinkWork};
 use crate::error::{CtrlError, Result};
 
 /// A reference link trajectory sample q_d and its first four time derivatives (each size nv).
@@ -56,8 +56,7 @@ impl Reference<'_> {
 /// viscous terms D_q, D_θ).
 #[derive(Debug, Clone)]
 pub struct FeedbackLinearization {
-    model: Model,
-    drives: ElasticDrives,
+    robot: ElasticRobot,
     gains: FlGains,
     work: LinkWork,
     v: DVector<f64>,
@@ -67,7 +66,7 @@ pub struct FeedbackLinearization {
 impl FeedbackLinearization {
     /// Build the law.
     pub fn new(model: &Model, drives: &ElasticDrives, gains: &FlGains) -> Result<Self> {
-        drives.check_model(model)?;
+        let robot = ElasticRobot::new(model, drives)?;
         let n = model.nv();
         if gains.gains()[0].len() != n {
             return Err(CtrlError::DimensionMismatch {
@@ -77,8 +76,7 @@ impl FeedbackLinearization {
             });
         }
         Ok(Self {
-            model: model.clone(),
-            drives: drives.clone(),
+            robot,
             gains: gains.clone(),
             work: LinkWork::new(model),
             v: DVector::zeros(n),
@@ -88,7 +86,7 @@ impl FeedbackLinearization {
 
     /// Number of joints.
     pub fn nv(&self) -> usize {
-        self.model.nv()
+        self.robot.model.nv()
     }
 
     /// The torque making q⁽⁴⁾ = `v` exactly (no outer loop): the inner linearizing law.
@@ -96,8 +94,8 @@ impl FeedbackLinearization {
         let n = self.nv();
         s.check(n)?;
         check_input("v", v, n)?;
-        self.work.link_acceleration(&self.model, &self.drives, s)?;
-        self.work.link_jerk(&self.model, &self.drives, s)?;
+        self.work.link_acceleration(&self.robot, s)?;
+        self.work.link_jerk(&self.robot, s)?;
         self.v.copy_from_slice(v);
         self.torque(s)
     }
@@ -108,8 +106,8 @@ impl FeedbackLinearization {
         let n = self.nv();
         s.check(n)?;
         r.check(n)?;
-        self.work.link_acceleration(&self.model, &self.drives, s)?;
-        self.work.link_jerk(&self.model, &self.drives, s)?;
+        self.work.link_acceleration(&self.robot, s)?;
+        self.work.link_jerk(&self.robot, s)?;
         let [k0, k1, k2, k3] = self.gains.gains();
         let w = &self.work;
         for (v, (qd, dqd, ddqd, d3qd, d4qd), (q, dq, ddq, d3q), (k0, k1, k2, k3)) in izip!(
@@ -130,7 +128,7 @@ impl FeedbackLinearization {
 
     fn torque(&mut self, s: &ElasticState<'_>) -> Result<&DVector<f64>> {
         let d = rnea_derivatives(
-            &self.model,
+            &self.robot.model,
             &mut self.work.data,
             s.q,
             s.dq,
@@ -138,7 +136,7 @@ impl FeedbackLinearization {
             self.work.q3.as_slice(),
             self.v.as_slice(),
         )?;
-        let dr = &self.drives;
+        let dr = &self.robot.drives;
         for (t, (b, k, d_q, d_th), (v, w, qdd, q3), (tau, ddtau)) in izip!(
             self.tau.as_mut_slice().iter_mut(),
             izip!(
@@ -161,19 +159,13 @@ impl FeedbackLinearization {
         Ok(&self.tau)
     }
 
-    /// q̈ computed from the state by the last call.
-    pub fn link_acceleration(&self) -> &DVector<f64> {
-        &self.work.qdd
-    }
-
-    /// q⁽³⁾ computed from the state by the last call.
-    pub fn link_jerk(&self) -> &DVector<f64> {
-        &self.work.q3
-    }
-
-    /// The new input v of the last call.
-    pub fn new_input(&self) -> &DVector<f64> {
-        &self.v
+    getters! {
+        /// q̈ computed from the state by the last call.
+        pub fn link_acceleration -> DVector<f64> = work.qdd;
+        /// q⁽³⁾ computed from the state by the last call.
+        pub fn link_jerk -> DVector<f64> = work.q3;
+        /// The new input v of the last call.
+        pub fn new_input -> DVector<f64> = v;
     }
 }
 
@@ -187,8 +179,7 @@ impl FeedbackLinearization {
 /// ```
 #[derive(Debug, Clone)]
 pub struct Feedforward {
-    model: Model,
-    drives: ElasticDrives,
+    robot: ElasticRobot,
     data: Data,
     tau_d: DVector<f64>,
     theta_d: DVector<f64>,
@@ -209,11 +200,9 @@ pub struct FeedforwardOutput<'a> {
 impl Feedforward {
     /// Build the feedforward for `model` with `drives`.
     pub fn new(model: &Model, drives: &ElasticDrives) -> Result<Self> {
-        drives.check_model(model)?;
         let n = model.nv();
         Ok(Self {
-            model: model.clone(),
-            drives: drives.clone(),
+            robot: ElasticRobot::new(model, drives)?,
             data: Data::new(model),
             tau_d: DVector::zeros(n),
             theta_d: DVector::zeros(n),
@@ -223,9 +212,10 @@ impl Feedforward {
 
     /// τ_d, θ_d, θ̇_d at one reference sample.
     pub fn compute(&mut self, r: &Reference<'_>) -> Result<FeedforwardOutput<'_>> {
-        r.check(self.model.nv())?;
-        let d = rnea_derivatives(&self.model, &mut self.data, r.q, r.dq, r.ddq, r.d3q, r.d4q)?;
-        let dr = &self.drives;
+        let model = &self.robot.model;
+        r.check(model.nv())?;
+        let d = rnea_derivatives(model, &mut self.data, r.q, r.dq, r.ddq, r.d3q, r.d4q)?;
+        let dr = &self.robot.drives;
         for ((t, th, w), (b, k, d_q, d_th), (q, dq, ddq, d3q), (tau, dtau, ddtau)) in izip!(
             izip!(
                 self.tau_d.as_mut_slice().iter_mut(),
