@@ -3,17 +3,14 @@
 //! "Actual Variable Stiffness Joint Implementations"): [`AntagonisticFl`] (derivation in
 //! the [module docs](super)).
 
-use flex_dyn::{
-    Data, Model, cholesky, crba, mass_solve_in_place, nonlinear_effects, rnea_derivatives,
-    rnea_first_derivative,
-};
+use flex_dyn::Model;
 use nalgebra::{DMatrix, DVector};
 
 use super::devices::{AntagonisticDevice, DeviceEval, DeviceFunctions, motor_torques};
-use super::linearization::{PsState, VsGains, outer_loop};
+use super::linearization::{FlWork, PsState, VsGains};
 use super::model::VsReference;
 use super::{at, atv, check_positive, put};
-use crate::check::{check_input, check_output};
+use crate::check::{check_input, check_output, getters, izip};
 use crate::error::{CtrlError, Result};
 
 /// The second derivatives of the elastic torque e = F(s)g(δ) and of the joint stiffness
@@ -108,26 +105,17 @@ pub struct PsCommand<'a> {
 /// (error) when the 2 × 2 determinant −f f′(g′² − g g″)/(2B²) vanishes or k ≤ 0.
 #[derive(Debug, Clone)]
 pub struct AntagonisticFl<D> {
-    model: Model,
+    work: FlWork,
     devices: Vec<D>,
     b: DVector<f64>,
-    gains: VsGains,
-    data: Data,
     evals: Vec<DeviceEval>,
     g_pq: DVector<f64>,
-    qdd: DVector<f64>,
-    q3: DVector<f64>,
-    zeros: DVector<f64>,
     k: DVector<f64>,
     dk: DVector<f64>,
-    v_q: DVector<f64>,
-    v_k: DVector<f64>,
     tau: DVector<f64>,
     tau_k: DVector<f64>,
     tau_a: DVector<f64>,
     tau_b: DVector<f64>,
-    qmat: DMatrix<f64>,
-    col: DVector<f64>,
 }
 
 impl<D: DeviceFunctions> AntagonisticFl<D> {
@@ -150,43 +138,28 @@ impl<D: DeviceFunctions> AntagonisticFl<D> {
                 got: devices.len(),
             });
         }
-        if gains.nv() != n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "gains",
-                expected: n,
-                got: gains.nv(),
-            });
-        }
+        let work = FlWork::new(model, gains)?;
         check_positive("B", motor_inertia, n)?;
         let z = || DVector::zeros(n);
         Ok(Self {
-            model: model.clone(),
+            work,
             devices,
             b: DVector::from_column_slice(motor_inertia),
-            gains: gains.clone(),
-            data: Data::new(model),
             evals: vec![DeviceEval::default(); n],
             g_pq: z(),
-            qdd: z(),
-            q3: z(),
-            zeros: z(),
             k: z(),
             dk: z(),
-            v_q: z(),
-            v_k: z(),
             tau: z(),
             tau_k: z(),
             tau_a: z(),
             tau_b: z(),
-            qmat: DMatrix::zeros(2 * n, 2 * n),
-            col: z(),
         })
     }
 
     /// Number of joints.
     #[must_use]
     pub fn nv(&self) -> usize {
-        self.model.nv()
+        self.work.model.nv()
     }
 
     /// Device evaluations, k, k̇, the non-singularity check, M(q) factored.
@@ -219,44 +192,32 @@ impl<D: DeviceFunctions> AntagonisticFl<D> {
             put(&mut self.dk, i, ev.stiffness_rate(dd, ds));
         }
         check_output("joint stiffness rate", &self.dk)?;
-        crba(&self.model, &mut self.data, x.q)?;
-        cholesky(&self.model, &mut self.data)?;
-        Ok(())
+        self.work.factor(x.q)
     }
 
+    /// q̈ = −M⁻¹(N + F g), q⁽³⁾ = −M⁻¹(τ̇_r(q, q̇, q̈, 0) + ė) (after [`Self::prepare`]).
     fn link_derivatives(&mut self, x: &PsState<'_>) -> Result<()> {
-        let nle = nonlinear_effects(&self.model, &mut self.data, x.q, x.dq)?;
-        for (i, (a, ev)) in self.qdd.iter_mut().zip(&self.evals).enumerate() {
-            *a = -atv(nle, i) - ev.torque;
-        }
-        mass_solve_in_place(&self.model, &self.data, self.qdd.as_mut_slice())?;
-        let (_, dtau) = rnea_first_derivative(
-            &self.model,
-            &mut self.data,
+        let evals = &self.evals;
+        self.work.link_derivatives(
             x.q,
             x.dq,
-            self.qdd.as_slice(),
-            self.zeros.as_slice(),
-        )?;
-        for (i, (j3, ev)) in self.q3.iter_mut().zip(&self.evals).enumerate() {
-            let dd = at(x.dq, i) - at(x.dp, i);
-            *j3 = -atv(dtau, i) - ev.torque_rate(dd, at(x.ds, i));
-        }
-        mass_solve_in_place(&self.model, &self.data, self.q3.as_mut_slice())?;
-        check_output("link acceleration", &self.qdd)?;
-        check_output("link jerk", &self.q3)
+            |qdd, nle| {
+                for (a, nle, ev) in izip!(qdd, nle, evals) {
+                    *a = -nle - ev.torque;
+                }
+            },
+            |q3, dtau| {
+                for (i, (j3, dtau, ev)) in izip!(q3, dtau, evals).enumerate() {
+                    let dd = at(x.dq, i) - at(x.dp, i);
+                    *j3 = -dtau - ev.torque_rate(dd, at(x.ds, i));
+                }
+            },
+        )
     }
 
     fn torque(&mut self, x: &PsState<'_>) -> Result<()> {
-        let d = rnea_derivatives(
-            &self.model,
-            &mut self.data,
-            x.q,
-            x.dq,
-            self.qdd.as_slice(),
-            self.q3.as_slice(),
-            self.v_q.as_slice(),
-        )?;
+        self.work.snap_torque(x.q, x.dq)?;
+        let w = &self.work;
         for (i, ev) in self.evals.iter().enumerate() {
             let dd = at(x.dq, i) - at(x.dp, i);
             let aff = DeviceJointAffine::new(
@@ -264,11 +225,11 @@ impl<D: DeviceFunctions> AntagonisticFl<D> {
                 atv(&self.g_pq, i),
                 dd,
                 at(x.ds, i),
-                atv(&self.qdd, i),
+                atv(&w.qdd, i),
                 atv(&self.b, i),
             );
-            let r1 = -atv(d.ddtau, i) - aff.e0;
-            let r2 = atv(&self.v_k, i) - aff.k0;
+            let r1 = -atv(&w.data.ddtau, i) - aff.e0;
+            let r2 = atv(&w.v_k, i) - aff.k0;
             let det = aff.determinant();
             let tau = (r1 * aff.k_tau_k - aff.e_tau_k * r2) / det;
             let tau_k = (aff.e_tau * r2 - aff.k_tau * r1) / det;
@@ -308,8 +269,7 @@ impl<D: DeviceFunctions> AntagonisticFl<D> {
         check_input("v_k", v_k, n)?;
         self.prepare(x)?;
         self.link_derivatives(x)?;
-        self.v_q.copy_from_slice(v_q);
-        self.v_k.copy_from_slice(v_k);
+        self.work.set_input(v_q, v_k);
         self.torque(x)?;
         Ok(self.command())
     }
@@ -323,18 +283,8 @@ impl<D: DeviceFunctions> AntagonisticFl<D> {
         r.check(self.nv())?;
         self.prepare(x)?;
         self.link_derivatives(x)?;
-        outer_loop(
-            &self.gains,
-            x.q,
-            x.dq,
-            self.qdd.as_slice(),
-            self.q3.as_slice(),
-            self.k.as_slice(),
-            self.dk.as_slice(),
-            r,
-            &mut self.v_q,
-            &mut self.v_k,
-        );
+        let (k, dk) = (self.k.as_slice(), self.dk.as_slice());
+        self.work.outer_loop(x.q, x.dq, k, dk, r);
         self.torque(x)?;
         Ok(self.command())
     }
@@ -348,80 +298,36 @@ impl<D: DeviceFunctions> AntagonisticFl<D> {
     /// As [`Self::compute_with_input`].
     pub fn decoupling_matrix(&mut self, x: &PsState<'_>) -> Result<&DMatrix<f64>> {
         self.prepare(x)?;
-        let n = self.nv();
-        self.qmat.fill(0.0);
-        for j in 0..n {
-            let ev = self.evals.get(j).copied().unwrap_or_default();
+        let (g_pq, b) = (&self.g_pq, &self.b);
+        let coefficients = self.evals.iter().enumerate().map(|(j, ev)| {
             let dd = at(x.dq, j) - at(x.dp, j);
-            let aff = DeviceJointAffine::new(
-                &ev,
-                atv(&self.g_pq, j),
-                dd,
-                at(x.ds, j),
-                0.0,
-                atv(&self.b, j),
-            );
-            self.col.fill(0.0);
-            put(&mut self.col, j, 1.0);
-            mass_solve_in_place(&self.model, &self.data, self.col.as_mut_slice())?;
-            for i in 0..n {
-                let m = atv(&self.col, i);
-                if let Some(e) = self.qmat.get_mut((i, j)) {
-                    *e = -m * aff.e_tau;
-                }
-                if let Some(e) = self.qmat.get_mut((i, n + j)) {
-                    *e = -m * aff.e_tau_k;
-                }
-            }
-            if let Some(e) = self.qmat.get_mut((n + j, j)) {
-                *e = aff.k_tau;
-            }
-            if let Some(e) = self.qmat.get_mut((n + j, n + j)) {
-                *e = aff.k_tau_k;
-            }
-        }
-        if self.qmat.iter().all(|v| v.is_finite()) {
-            Ok(&self.qmat)
-        } else {
-            Err(CtrlError::NonFinite {
-                what: "decoupling matrix of the (p, s) model",
-            })
-        }
+            let aff = DeviceJointAffine::new(ev, atv(g_pq, j), dd, at(x.ds, j), 0.0, atv(b, j));
+            [-aff.e_tau, -aff.e_tau_k, aff.k_tau, aff.k_tau_k]
+        });
+        self.work
+            .fill_decoupling(coefficients, "decoupling matrix of the (p, s) model")?;
+        Ok(&self.work.qmat)
     }
 
-    /// Joint stiffness k = F(s)g′(q − p) of the last call.
-    #[must_use]
-    pub fn stiffness(&self) -> &DVector<f64> {
-        &self.k
-    }
-
-    /// k̇ of the last call.
-    #[must_use]
-    pub fn stiffness_rate(&self) -> &DVector<f64> {
-        &self.dk
-    }
-
-    /// q̈ from the state, last call.
-    #[must_use]
-    pub fn link_acceleration(&self) -> &DVector<f64> {
-        &self.qdd
-    }
-
-    /// q⁽³⁾ from the state, last call.
-    #[must_use]
-    pub fn link_jerk(&self) -> &DVector<f64> {
-        &self.q3
+    getters! {
+        /// Joint stiffness k = F(s)g′(q − p) of the last call.
+        #[must_use] pub fn stiffness -> DVector<f64> = k;
+        /// k̇ of the last call.
+        #[must_use] pub fn stiffness_rate -> DVector<f64> = dk;
+        /// q̈ from the state, last call.
+        #[must_use] pub fn link_acceleration -> DVector<f64> = work.qdd;
+        /// q⁽³⁾ from the state, last call.
+        #[must_use] pub fn link_jerk -> DVector<f64> = work.q3;
     }
 
     /// The new inputs (v_q, v_k) of the last call.
     #[must_use]
     pub fn new_input(&self) -> (&DVector<f64>, &DVector<f64>) {
-        (&self.v_q, &self.v_k)
+        (&self.work.v_q, &self.work.v_k)
     }
 
-    /// The devices.
-    #[must_use]
-    pub fn devices(&self) -> &[D] {
-        &self.devices
+    getters! {
+        /// The devices.
+        #[must_use] pub fn devices -> [D] = devices;
     }
 }

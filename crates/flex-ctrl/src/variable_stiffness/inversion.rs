@@ -7,7 +7,7 @@ use flex_dyn::{Data, Model, rnea_derivatives};
 use nalgebra::DVector;
 
 use super::model::*;
-use super::{at, atv, check_positive, put};
+use super::{at, atv, check_beta_gamma, check_positive, put};
 use crate::check::{check_input, check_output};
 use crate::error::{CtrlError, Result};
 
@@ -111,16 +111,7 @@ impl<S: StiffnessDynamics> VsFeedforward<S> {
                 dk,
             };
             let (beta, gamma) = self.stiffness.coefficients(i, &js)?;
-            if !(beta.is_finite() && gamma.is_finite()) {
-                return Err(CtrlError::NonFinite {
-                    what: "stiffness-model coefficients (beta, gamma)",
-                });
-            }
-            if gamma == 0.0 {
-                return Err(CtrlError::Singular {
-                    what: "stiffness model (gamma_i = 0)",
-                });
-            }
+            check_beta_gamma(beta, gamma, "stiffness model (gamma_i = 0)")?;
             let input = (ddk - beta) / gamma;
             put(&mut self.theta, i, theta);
             put(&mut self.dtheta, i, dtheta);

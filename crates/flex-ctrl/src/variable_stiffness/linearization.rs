@@ -11,8 +11,8 @@ use nalgebra::{DMatrix, DVector};
 
 use super::devices::DeviceFunctions;
 use super::model::*;
-use super::{at, atv, check_positive, put};
-use crate::check::{check_input, check_output};
+use super::{at, atv, check_beta_gamma, check_positive, put};
+use crate::check::{check_input, check_output, getters};
 use crate::elastic::FlGains;
 use crate::error::{CtrlError, Result};
 
@@ -94,35 +94,170 @@ impl VsGains {
     }
 }
 
-/// v = v_f + P(z_d − z) per joint (002 slides, "Control Strategy").
-#[allow(clippy::too_many_arguments)]
-pub(super) fn outer_loop(
-    gains: &VsGains,
-    q: &[f64],
-    dq: &[f64],
-    qdd: &[f64],
-    q3: &[f64],
-    k: &[f64],
-    dk: &[f64],
-    r: &VsReference<'_>,
-    v_q: &mut DVector<f64>,
-    v_k: &mut DVector<f64>,
-) {
-    let [p0, p1, p2, p3] = gains.position.gains();
-    let [c0, c1] = &gains.stiffness;
-    for (i, (vq, vk)) in v_q.iter_mut().zip(v_k.iter_mut()).enumerate() {
-        let e0 = at(r.link.q, i) - at(q, i);
-        let e1 = at(r.link.dq, i) - at(dq, i);
-        let e2 = at(r.link.ddq, i) - at(qdd, i);
-        let e3 = at(r.link.d3q, i) - at(q3, i);
-        *vq = at(r.link.d4q, i)
-            + atv(p3, i) * e3
-            + atv(p2, i) * e2
-            + atv(p1, i) * e1
-            + atv(p0, i) * e0;
-        let ek0 = at(r.k, i) - at(k, i);
-        let ek1 = at(r.dk, i) - at(dk, i);
-        *vk = at(r.ddk, i) + atv(c1, i) * ek1 + atv(c0, i) * ek0;
+/// Workspace of the feedback-linearizing laws of this module (the K(q − θ) law
+/// [`VariableStiffnessFl`] and the (p, s) law [`AntagonisticFl`](super::AntagonisticFl)):
+/// the model, the outer-loop gains, q̈ and q⁽³⁾ from the state (Ψ), the new inputs
+/// (v_q, v_k) and the decoupling matrix Q.
+#[derive(Debug, Clone)]
+pub(super) struct FlWork {
+    pub(super) model: Model,
+    pub(super) gains: VsGains,
+    pub(super) data: Data,
+    pub(super) qdd: DVector<f64>,
+    pub(super) q3: DVector<f64>,
+    zeros: DVector<f64>,
+    pub(super) v_q: DVector<f64>,
+    pub(super) v_k: DVector<f64>,
+    pub(super) qmat: DMatrix<f64>,
+    col: DVector<f64>,
+}
+
+impl FlWork {
+    /// Buffers for `model`; `gains` must be for its n joints.
+    pub(super) fn new(model: &Model, gains: &VsGains) -> Result<Self> {
+        let n = model.nv();
+        if gains.nv() != n {
+            return Err(CtrlError::DimensionMismatch {
+                what: "gains",
+                expected: n,
+                got: gains.nv(),
+            });
+        }
+        let z = || DVector::zeros(n);
+        Ok(Self {
+            model: model.clone(),
+            gains: gains.clone(),
+            data: Data::new(model),
+            qdd: z(),
+            q3: z(),
+            zeros: z(),
+            v_q: z(),
+            v_k: z(),
+            qmat: DMatrix::zeros(2 * n, 2 * n),
+            col: z(),
+        })
+    }
+
+    /// M(q) and its Cholesky factor.
+    pub(super) fn factor(&mut self, q: &[f64]) -> Result<()> {
+        crba(&self.model, &mut self.data, q)?;
+        cholesky(&self.model, &mut self.data)?;
+        Ok(())
+    }
+
+    /// q̈ = −M⁻¹(N + e), q⁽³⁾ = −M⁻¹(τ̇_r(q, q̇, q̈, 0) + ė) for the elastic torque e on the
+    /// links (002 slides, "Control Strategy", Ψ): `acc` writes −N − e into q̈ given N,
+    /// `jerk` writes −τ̇_r − ė into q⁽³⁾ given τ̇_r. Call [`Self::factor`] first.
+    pub(super) fn link_derivatives(
+        &mut self,
+        q: &[f64],
+        dq: &[f64],
+        acc: impl FnOnce(&mut [f64], &[f64]),
+        jerk: impl FnOnce(&mut [f64], &[f64]),
+    ) -> Result<()> {
+        let nle = nonlinear_effects(&self.model, &mut self.data, q, dq)?;
+        acc(self.qdd.as_mut_slice(), nle.as_slice());
+        // `nonlinear_effects` does not touch `data.chol` (factored in `factor`).
+        mass_solve_in_place(&self.model, &self.data, self.qdd.as_mut_slice())?;
+        let (_, dtau) = rnea_first_derivative(
+            &self.model,
+            &mut self.data,
+            q,
+            dq,
+            self.qdd.as_slice(),
+            self.zeros.as_slice(),
+        )?;
+        jerk(self.q3.as_mut_slice(), dtau.as_slice());
+        mass_solve_in_place(&self.model, &self.data, self.q3.as_mut_slice())?;
+        check_output("link acceleration", &self.qdd)?;
+        check_output("link jerk", &self.q3)
+    }
+
+    /// τ̈_r(q, q̇, q̈, q⁽³⁾, v_q) into `data.ddtau` (one second-order high-order RNEA).
+    pub(super) fn snap_torque(&mut self, q: &[f64], dq: &[f64]) -> Result<()> {
+        rnea_derivatives(
+            &self.model,
+            &mut self.data,
+            q,
+            dq,
+            self.qdd.as_slice(),
+            self.q3.as_slice(),
+            self.v_q.as_slice(),
+        )?;
+        Ok(())
+    }
+
+    /// The new inputs (v_q, v_k) given (the inner law; sizes checked by the caller).
+    pub(super) fn set_input(&mut self, v_q: &[f64], v_k: &[f64]) {
+        self.v_q.copy_from_slice(v_q);
+        self.v_k.copy_from_slice(v_k);
+    }
+
+    /// v = v_f + P(z_d − z) per joint (002 slides, "Control Strategy"), z = (q, q̇, q̈, q⁽³⁾,
+    /// k, k̇) with q̈, q⁽³⁾ of [`Self::link_derivatives`].
+    pub(super) fn outer_loop(
+        &mut self,
+        q: &[f64],
+        dq: &[f64],
+        k: &[f64],
+        dk: &[f64],
+        r: &VsReference<'_>,
+    ) {
+        let [p0, p1, p2, p3] = self.gains.position.gains();
+        let [c0, c1] = &self.gains.stiffness;
+        let (qdd, q3) = (self.qdd.as_slice(), self.q3.as_slice());
+        for (i, (vq, vk)) in self.v_q.iter_mut().zip(self.v_k.iter_mut()).enumerate() {
+            let e0 = at(r.link.q, i) - at(q, i);
+            let e1 = at(r.link.dq, i) - at(dq, i);
+            let e2 = at(r.link.ddq, i) - at(qdd, i);
+            let e3 = at(r.link.d3q, i) - at(q3, i);
+            *vq = at(r.link.d4q, i)
+                + atv(p3, i) * e3
+                + atv(p2, i) * e2
+                + atv(p1, i) * e1
+                + atv(p0, i) * e0;
+            let ek0 = at(r.k, i) - at(k, i);
+            let ek1 = at(r.dk, i) - at(dk, i);
+            *vk = at(r.ddk, i) + atv(c1, i) * ek1 + atv(c0, i) * ek0;
+        }
+    }
+
+    /// Q of [q⁽⁴⁾; k̈] = [·] + Q[τ; τ_k] into `qmat` (after [`Self::factor`]), from per-joint
+    /// coefficients `[u_τ, u_τk, l_τ, l_τk]`: column j of the upper blocks is M⁻¹e_j u_τ and
+    /// M⁻¹e_j u_τk, the lower blocks are diagonal with l_τ, l_τk. `what` names Q in the error
+    /// for a non-finite entry.
+    pub(super) fn fill_decoupling(
+        &mut self,
+        coefficients: impl IntoIterator<Item = [f64; 4]>,
+        what: &'static str,
+    ) -> Result<()> {
+        let n = self.model.nv();
+        self.qmat.fill(0.0);
+        for (j, [u_tau, u_tau_k, l_tau, l_tau_k]) in coefficients.into_iter().enumerate() {
+            self.col.fill(0.0);
+            put(&mut self.col, j, 1.0);
+            mass_solve_in_place(&self.model, &self.data, self.col.as_mut_slice())?;
+            for i in 0..n {
+                let m = atv(&self.col, i);
+                if let Some(e) = self.qmat.get_mut((i, j)) {
+                    *e = m * u_tau;
+                }
+                if let Some(e) = self.qmat.get_mut((i, n + j)) {
+                    *e = m * u_tau_k;
+                }
+            }
+            if let Some(e) = self.qmat.get_mut((n + j, j)) {
+                *e = l_tau;
+            }
+            if let Some(e) = self.qmat.get_mut((n + j, n + j)) {
+                *e = l_tau_k;
+            }
+        }
+        if self.qmat.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(CtrlError::NonFinite { what })
+        }
     }
 }
 
@@ -143,49 +278,34 @@ pub struct VsCommand<'a> {
 /// Workspace and model data of the K(q − θ) laws.
 #[derive(Debug, Clone)]
 struct KCore {
-    model: Model,
+    work: FlWork,
     b: DVector<f64>,
-    data: Data,
-    qdd: DVector<f64>,
-    q3: DVector<f64>,
-    zeros: DVector<f64>,
-    v_q: DVector<f64>,
-    v_k: DVector<f64>,
     beta: DVector<f64>,
     gamma: DVector<f64>,
     tau: DVector<f64>,
     input: DVector<f64>,
-    qmat: DMatrix<f64>,
-    col: DVector<f64>,
 }
 
 impl KCore {
-    fn new(model: &Model, motor_inertia: &[f64]) -> Result<Self> {
+    fn new(model: &Model, motor_inertia: &[f64], gains: &VsGains) -> Result<Self> {
+        let work = FlWork::new(model, gains)?;
         let n = model.nv();
         check_positive("B", motor_inertia, n)?;
         let z = || DVector::zeros(n);
         Ok(Self {
-            model: model.clone(),
+            work,
             b: DVector::from_column_slice(motor_inertia),
-            data: Data::new(model),
-            qdd: z(),
-            q3: z(),
-            zeros: z(),
-            v_q: z(),
-            v_k: z(),
             beta: z(),
             gamma: z(),
             tau: z(),
             input: z(),
-            qmat: DMatrix::zeros(2 * n, 2 * n),
-            col: z(),
         })
     }
 
     /// Check the state, evaluate (β, γ), check the non-singularity conditions (kᵢ > 0,
     /// γᵢ ≠ 0), factor M(q).
     fn coefficients<S: StiffnessDynamics>(&mut self, st: &S, x: &VsState<'_>) -> Result<()> {
-        let n = self.model.nv();
+        let n = self.work.model.nv();
         x.check(n)?;
         for i in 0..n {
             let js = x.joint(i);
@@ -195,70 +315,46 @@ impl KCore {
                 });
             }
             let (b, g) = st.coefficients(i, &js)?;
-            if !(b.is_finite() && g.is_finite()) {
-                return Err(CtrlError::NonFinite {
-                    what: "stiffness-model coefficients (beta, gamma)",
-                });
-            }
-            if g == 0.0 {
-                return Err(CtrlError::Singular {
-                    what: "decoupling matrix Q (gamma_i = 0)",
-                });
-            }
+            check_beta_gamma(b, g, "decoupling matrix Q (gamma_i = 0)")?;
             put(&mut self.beta, i, b);
             put(&mut self.gamma, i, g);
         }
-        crba(&self.model, &mut self.data, x.q)?;
-        cholesky(&self.model, &mut self.data)?;
-        Ok(())
+        self.work.factor(x.q)
     }
 
     /// q̈ = −M⁻¹(N + Φk), q⁽³⁾ = −M⁻¹(τ̇_r(q, q̇, q̈, 0) + Φ̇k + Φk̇) (002 slides, "Control
     /// Strategy", Ψ). Call [`Self::coefficients`] first.
     fn link_derivatives(&mut self, x: &VsState<'_>) -> Result<()> {
-        let nle = nonlinear_effects(&self.model, &mut self.data, x.q, x.dq)?;
-        for (i, a) in self.qdd.iter_mut().enumerate() {
-            let j = x.joint(i);
-            *a = -atv(nle, i) - (j.q - j.theta) * j.k;
-        }
-        // `nonlinear_effects` does not touch `data.chol` (factored in `coefficients`).
-        mass_solve_in_place(&self.model, &self.data, self.qdd.as_mut_slice())?;
-        let (_, dtau) = rnea_first_derivative(
-            &self.model,
-            &mut self.data,
+        self.work.link_derivatives(
             x.q,
             x.dq,
-            self.qdd.as_slice(),
-            self.zeros.as_slice(),
-        )?;
-        for (i, j3) in self.q3.iter_mut().enumerate() {
-            let j = x.joint(i);
-            *j3 = -atv(dtau, i) - (j.dq - j.dtheta) * j.k - (j.q - j.theta) * j.dk;
-        }
-        mass_solve_in_place(&self.model, &self.data, self.q3.as_mut_slice())?;
-        check_output("link acceleration", &self.qdd)?;
-        check_output("link jerk", &self.q3)
+            |qdd, nle| {
+                for (i, (a, nle)) in qdd.iter_mut().zip(nle).enumerate() {
+                    let j = x.joint(i);
+                    *a = -nle - (j.q - j.theta) * j.k;
+                }
+            },
+            |q3, dtau| {
+                for (i, (j3, dtau)) in q3.iter_mut().zip(dtau).enumerate() {
+                    let j = x.joint(i);
+                    *j3 = -dtau - (j.dq - j.dtheta) * j.k - (j.q - j.theta) * j.dk;
+                }
+            },
+        )
     }
 
     /// τ = BK⁻¹[τ̈_r(q, q̇, q̈, q⁽³⁾, v_q) + Kq̈ + 2K̇(q̇ − θ̇) + Φv_k] + K(θ − q),
     /// stiffness input = γ⁻¹(v_k − β).
     fn torque(&mut self, x: &VsState<'_>) -> Result<()> {
-        let d = rnea_derivatives(
-            &self.model,
-            &mut self.data,
-            x.q,
-            x.dq,
-            self.qdd.as_slice(),
-            self.q3.as_slice(),
-            self.v_q.as_slice(),
-        )?;
+        self.work.snap_torque(x.q, x.dq)?;
+        let w = &self.work;
         for (i, (t, u)) in self.tau.iter_mut().zip(self.input.iter_mut()).enumerate() {
             let j = x.joint(i);
             let b = atv(&self.b, i);
-            let vk = atv(&self.v_k, i);
+            let vk = atv(&w.v_k, i);
             *t = b / j.k
-                * (atv(d.ddtau, i)
-                    + j.k * atv(&self.qdd, i)
+                * (atv(&w.data.ddtau, i)
+                    + j.k * atv(&w.qdd, i)
                     + 2.0 * j.dk * (j.dq - j.dtheta)
                     + (j.q - j.theta) * vk)
                 + j.k * (j.theta - j.q);
@@ -268,37 +364,46 @@ impl KCore {
         check_output("stiffness input", &self.input)
     }
 
-    /// Q(x_e) into `qmat` (after [`Self::coefficients`]).
+    /// Q(x_e) into `work.qmat` (after [`Self::coefficients`]).
     fn fill_decoupling(&mut self, x: &VsState<'_>) -> Result<()> {
-        let n = self.model.nv();
-        self.qmat.fill(0.0);
-        for j in 0..n {
-            self.col.fill(0.0);
-            put(&mut self.col, j, 1.0);
-            mass_solve_in_place(&self.model, &self.data, self.col.as_mut_slice())?;
+        let n = self.work.model.nv();
+        let (b, gamma) = (&self.b, &self.gamma);
+        let coefficients = (0..n).map(|j| {
             let js = x.joint(j);
-            let kb = js.k / atv(&self.b, j);
-            let pg = -(js.q - js.theta) * atv(&self.gamma, j);
-            for i in 0..n {
-                let m = atv(&self.col, i);
-                if let Some(e) = self.qmat.get_mut((i, j)) {
-                    *e = m * kb;
-                }
-                if let Some(e) = self.qmat.get_mut((i, n + j)) {
-                    *e = m * pg;
-                }
-            }
-            if let Some(e) = self.qmat.get_mut((n + j, n + j)) {
-                *e = atv(&self.gamma, j);
-            }
-        }
-        if self.qmat.iter().all(|v| v.is_finite()) {
-            Ok(())
-        } else {
-            Err(CtrlError::NonFinite {
-                what: "decoupling matrix Q",
-            })
-        }
+            let kb = js.k / atv(b, j);
+            let pg = -(js.q - js.theta) * atv(gamma, j);
+            [kb, pg, 0.0, atv(gamma, j)]
+        });
+        self.work
+            .fill_decoupling(coefficients, "decoupling matrix Q")
+    }
+
+    /// The tracking law: the outer loop (002 slides, "Control Strategy"), then the
+    /// linearizing feedback.
+    fn track<S: StiffnessDynamics>(
+        &mut self,
+        st: &S,
+        x: &VsState<'_>,
+        r: &VsReference<'_>,
+    ) -> Result<()> {
+        self.coefficients(st, x)?;
+        self.link_derivatives(x)?;
+        self.work.outer_loop(x.q, x.dq, x.k, x.dk, r);
+        self.torque(x)
+    }
+
+    /// The inner linearizing law for the new inputs (`v_q`, `v_k`).
+    fn with_input<S: StiffnessDynamics>(
+        &mut self,
+        st: &S,
+        x: &VsState<'_>,
+        v_q: &[f64],
+        v_k: &[f64],
+    ) -> Result<()> {
+        self.coefficients(st, x)?;
+        self.link_derivatives(x)?;
+        self.work.set_input(v_q, v_k);
+        self.torque(x)
     }
 }
 
@@ -319,7 +424,6 @@ impl KCore {
 #[derive(Debug, Clone)]
 pub struct VariableStiffnessFl<S> {
     core: KCore,
-    gains: VsGains,
     stiffness: S,
 }
 
@@ -335,17 +439,8 @@ impl<S: StiffnessDynamics> VariableStiffnessFl<S> {
         stiffness: S,
         gains: &VsGains,
     ) -> Result<Self> {
-        let n = model.nv();
-        if gains.nv() != n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "gains",
-                expected: n,
-                got: gains.nv(),
-            });
-        }
         Ok(Self {
-            core: KCore::new(model, motor_inertia)?,
-            gains: gains.clone(),
+            core: KCore::new(model, motor_inertia, gains)?,
             stiffness,
         })
     }
@@ -353,7 +448,7 @@ impl<S: StiffnessDynamics> VariableStiffnessFl<S> {
     /// Number of joints.
     #[must_use]
     pub fn nv(&self) -> usize {
-        self.core.model.nv()
+        self.core.work.model.nv()
     }
 
     /// The inner linearizing law only: (τ, stiffness input) making q⁽⁴⁾ = `v_q`,
@@ -371,11 +466,7 @@ impl<S: StiffnessDynamics> VariableStiffnessFl<S> {
         let n = self.nv();
         check_input("v_q", v_q, n)?;
         check_input("v_k", v_k, n)?;
-        self.core.coefficients(&self.stiffness, x)?;
-        self.core.link_derivatives(x)?;
-        self.core.v_q.copy_from_slice(v_q);
-        self.core.v_k.copy_from_slice(v_k);
-        self.core.torque(x)?;
+        self.core.with_input(&self.stiffness, x, v_q, v_k)?;
         Ok(self.command())
     }
 
@@ -386,22 +477,7 @@ impl<S: StiffnessDynamics> VariableStiffnessFl<S> {
     /// As [`Self::compute_with_input`].
     pub fn compute(&mut self, x: &VsState<'_>, r: &VsReference<'_>) -> Result<VsCommand<'_>> {
         r.check(self.nv())?;
-        self.core.coefficients(&self.stiffness, x)?;
-        self.core.link_derivatives(x)?;
-        let c = &mut self.core;
-        outer_loop(
-            &self.gains,
-            x.q,
-            x.dq,
-            c.qdd.as_slice(),
-            c.q3.as_slice(),
-            x.k,
-            x.dk,
-            r,
-            &mut c.v_q,
-            &mut c.v_k,
-        );
-        self.core.torque(x)?;
+        self.core.track(&self.stiffness, x, r)?;
         Ok(self.command())
     }
 
@@ -422,7 +498,7 @@ impl<S: StiffnessDynamics> VariableStiffnessFl<S> {
     pub fn decoupling_matrix(&mut self, x: &VsState<'_>) -> Result<&DMatrix<f64>> {
         self.core.coefficients(&self.stiffness, x)?;
         self.core.fill_decoupling(x)?;
-        Ok(&self.core.qmat)
+        Ok(&self.core.work.qmat)
     }
 
     /// z = Ψ(x_e) = (q, q̇, q̈, q⁽³⁾, k, k̇) written into `z` (size 6n) (002 slides, "Control
@@ -444,8 +520,8 @@ impl<S: StiffnessDynamics> VariableStiffnessFl<S> {
         let parts: [&[f64]; 6] = [
             x.q,
             x.dq,
-            self.core.qdd.as_slice(),
-            self.core.q3.as_slice(),
+            self.core.work.qdd.as_slice(),
+            self.core.work.q3.as_slice(),
             x.k,
             x.dk,
         ];
@@ -455,22 +531,17 @@ impl<S: StiffnessDynamics> VariableStiffnessFl<S> {
         Ok(())
     }
 
-    /// q̈ computed from the state by the last call.
-    #[must_use]
-    pub fn link_acceleration(&self) -> &DVector<f64> {
-        &self.core.qdd
-    }
-
-    /// q⁽³⁾ computed from the state by the last call.
-    #[must_use]
-    pub fn link_jerk(&self) -> &DVector<f64> {
-        &self.core.q3
+    getters! {
+        /// q̈ computed from the state by the last call.
+        #[must_use] pub fn link_acceleration -> DVector<f64> = core.work.qdd;
+        /// q⁽³⁾ computed from the state by the last call.
+        #[must_use] pub fn link_jerk -> DVector<f64> = core.work.q3;
     }
 
     /// The new inputs (v_q, v_k) of the last call.
     #[must_use]
     pub fn new_input(&self) -> (&DVector<f64>, &DVector<f64>) {
-        (&self.core.v_q, &self.core.v_k)
+        (&self.core.work.v_q, &self.core.work.v_k)
     }
 
     /// (β, γ) of the last call.
@@ -479,10 +550,9 @@ impl<S: StiffnessDynamics> VariableStiffnessFl<S> {
         (&self.core.beta, &self.core.gamma)
     }
 
-    /// The stiffness model.
-    #[must_use]
-    pub fn stiffness_model(&self) -> &S {
-        &self.stiffness
+    getters! {
+        /// The stiffness model.
+        #[must_use] pub fn stiffness_model -> S = stiffness;
     }
 
     /// The stiffness model, mutable (e.g. to update a state-dependent model).
@@ -490,16 +560,11 @@ impl<S: StiffnessDynamics> VariableStiffnessFl<S> {
         &mut self.stiffness
     }
 
-    /// The gains.
-    #[must_use]
-    pub fn gains(&self) -> &VsGains {
-        &self.gains
-    }
-
-    /// The model.
-    #[must_use]
-    pub fn model(&self) -> &Model {
-        &self.core.model
+    getters! {
+        /// The gains.
+        #[must_use] pub fn gains -> VsGains = core.work.gains;
+        /// The model.
+        #[must_use] pub fn model -> Model = core.work.model;
     }
 }
 
@@ -566,34 +631,9 @@ impl<D: DeviceFunctions> VariableStiffnessFl<LinearDeviceStiffness<D>> {
         x.check(n)?;
         r.check(n)?;
         self.stiffness.set_actuator_state(x.s, x.ds)?;
-        let xs = VsState {
-            q: x.q,
-            dq: x.dq,
-            theta: x.p,
-            dtheta: x.dp,
-            k: self.stiffness.k.as_slice(),
-            dk: self.stiffness.dk.as_slice(),
-        };
-        self.core.coefficients(&self.stiffness, &xs)?;
-        self.core.link_derivatives(&xs)?;
-        let c = &mut self.core;
-        outer_loop(
-            &self.gains,
-            xs.q,
-            xs.dq,
-            c.qdd.as_slice(),
-            c.q3.as_slice(),
-            xs.k,
-            xs.dk,
-            r,
-            &mut c.v_q,
-            &mut c.v_k,
-        );
-        self.core.torque(&xs)?;
-        Ok(VsCommand {
-            tau: &self.core.tau,
-            stiffness_input: &self.core.input,
-        })
+        let xs = k_state(x, &self.stiffness);
+        self.core.track(&self.stiffness, &xs, r)?;
+        Ok(self.command())
     }
 
     /// The inner law from the (p, s) state making q⁽⁴⁾ = `v_q`, k̈ = `v_k`.
@@ -611,22 +651,21 @@ impl<D: DeviceFunctions> VariableStiffnessFl<LinearDeviceStiffness<D>> {
         check_input("v_q", v_q, n)?;
         check_input("v_k", v_k, n)?;
         self.stiffness.set_actuator_state(x.s, x.ds)?;
-        let xs = VsState {
-            q: x.q,
-            dq: x.dq,
-            theta: x.p,
-            dtheta: x.dp,
-            k: self.stiffness.k.as_slice(),
-            dk: self.stiffness.dk.as_slice(),
-        };
-        self.core.coefficients(&self.stiffness, &xs)?;
-        self.core.link_derivatives(&xs)?;
-        self.core.v_q.copy_from_slice(v_q);
-        self.core.v_k.copy_from_slice(v_k);
-        self.core.torque(&xs)?;
-        Ok(VsCommand {
-            tau: &self.core.tau,
-            stiffness_input: &self.core.input,
-        })
+        let xs = k_state(x, &self.stiffness);
+        self.core.with_input(&self.stiffness, &xs, v_q, v_k)?;
+        Ok(self.command())
+    }
+}
+
+/// x_e = (q, q̇, p, ṗ, c f(s), c f′(s)ṡ) of the (p, s) state, with k and k̇ of the last
+/// [`LinearDeviceStiffness::set_actuator_state`].
+fn k_state<'a, D>(x: &PsState<'a>, st: &'a LinearDeviceStiffness<D>) -> VsState<'a> {
+    VsState {
+        q: x.q,
+        dq: x.dq,
+        theta: x.p,
+        dtheta: x.dp,
+        k: st.k.as_slice(),
+        dk: st.dk.as_slice(),
     }
 }

@@ -178,3 +178,17 @@ pub(super) fn check_positive(what: &str, x: &[f64], n: usize) -> Result<()> {
     }
     check_elements(what, x, true)
 }
+
+/// (β, γ) of a stiffness model at one joint must be finite, and γ nonzero (else `singular`:
+/// the matrix that is singular).
+pub(super) fn check_beta_gamma(beta: f64, gamma: f64, singular: &'static str) -> Result<()> {
+    if !(beta.is_finite() && gamma.is_finite()) {
+        return Err(CtrlError::NonFinite {
+            what: "stiffness-model coefficients (beta, gamma)",
+        });
+    }
+    if gamma == 0.0 {
+        return Err(CtrlError::Singular { what: singular });
+    }
+    Ok(())
+}

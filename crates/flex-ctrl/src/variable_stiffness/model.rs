@@ -7,7 +7,7 @@ use nalgebra::DVector;
 
 use super::devices::DeviceFunctions;
 use super::{at, atv, check_positive, put};
-use crate::check::{check_input, check_output};
+use crate::check::{check_input, check_output, getters};
 use crate::elastic::Reference;
 use crate::error::{CtrlError, Result};
 use crate::jet::Jet;
@@ -344,22 +344,13 @@ impl<D: DeviceFunctions> LinearDeviceStiffness<D> {
         check_output("device stiffness rate", &self.dk)
     }
 
-    /// k = c f(s) of the last [`Self::set_actuator_state`].
-    #[must_use]
-    pub fn stiffness(&self) -> &DVector<f64> {
-        &self.k
-    }
-
-    /// k̇ = c f′(s)ṡ of the last [`Self::set_actuator_state`].
-    #[must_use]
-    pub fn stiffness_rate(&self) -> &DVector<f64> {
-        &self.dk
-    }
-
-    /// The motor inertia B of each of the two motors of a joint.
-    #[must_use]
-    pub fn motor_inertia(&self) -> &DVector<f64> {
-        &self.b
+    getters! {
+        /// k = c f(s) of the last [`Self::set_actuator_state`].
+        #[must_use] pub fn stiffness -> DVector<f64> = k;
+        /// k̇ = c f′(s)ṡ of the last [`Self::set_actuator_state`].
+        #[must_use] pub fn stiffness_rate -> DVector<f64> = dk;
+        /// The motor inertia B of each of the two motors of a joint.
+        #[must_use] pub fn motor_inertia -> DVector<f64> = b;
     }
 }
 
