@@ -5,15 +5,39 @@ use nalgebra::DVector;
 
 use crate::error::{CtrlError, Result};
 
+/// `DimensionMismatch { what, expected, got }` unless `got == expected`.
+#[inline]
+pub(crate) fn check_size(what: &'static str, expected: usize, got: usize) -> Result<()> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(CtrlError::DimensionMismatch {
+            what,
+            expected,
+            got,
+        })
+    }
+}
+
+/// The consecutive blocks of `x` of the given sizes (a flat state viewed without copying),
+/// or `DimensionMismatch { what, .. }` unless `x` has exactly their total size.
+pub(crate) fn split_blocks<'a, const N: usize>(
+    what: &'static str,
+    x: &'a [f64],
+    sizes: [usize; N],
+) -> Result<[&'a [f64]; N]> {
+    check_size(what, sizes.iter().sum(), x.len())?;
+    let mut rest = x;
+    Ok(sizes.map(|k| {
+        let (block, tail) = rest.split_at(k);
+        rest = tail;
+        block
+    }))
+}
+
 /// Check a vector input: size `n`, then finiteness.
 pub(crate) fn check_input(what: &'static str, x: &[f64], n: usize) -> Result<()> {
-    if x.len() != n {
-        return Err(CtrlError::DimensionMismatch {
-            what,
-            expected: n,
-            got: x.len(),
-        });
-    }
+    check_size(what, n, x.len())?;
     if x.iter().any(|v| !v.is_finite()) {
         return Err(CtrlError::NonFinite { what });
     }
@@ -44,13 +68,7 @@ pub(crate) fn check_param(what: &str, value: f64, ok: bool, reason: &'static str
 /// Validate a parameter vector: length `n`, finite, `> 0` (`strict`) or `≥ 0`; the error
 /// names the element (`B[2]`).
 pub(crate) fn check_params(what: &'static str, x: &[f64], n: usize, strict: bool) -> Result<()> {
-    if x.len() != n {
-        return Err(CtrlError::DimensionMismatch {
-            what,
-            expected: n,
-            got: x.len(),
-        });
-    }
+    check_size(what, n, x.len())?;
     check_elements(what, x, strict)
 }
 

@@ -46,6 +46,7 @@
 use nalgebra::DVector;
 
 use crate::antagonistic::{AntagonisticConstantCancellation, AntagonisticState, VsaCancellation};
+use crate::check::check_size;
 use crate::elastic::{
     CancellingPd, ElasticState, FeedbackLinearization, GravityCancellation, LinearTracking,
     MotorPd, PdConstantGravity, PdOnlineGravity, PdQuasiStatic, Reference,
@@ -206,13 +207,7 @@ forward_law!(
 
 /// Copies a law's output into the caller's buffer, checking its size.
 fn write(out: &mut [f64], v: &DVector<f64>) -> Result<()> {
-    if out.len() != v.len() {
-        return Err(CtrlError::DimensionMismatch {
-            what: "output torque buffer",
-            expected: v.len(),
-            got: out.len(),
-        });
-    }
+    check_size("output torque buffer", v.len(), out.len())?;
     out.copy_from_slice(v.as_slice());
     Ok(())
 }

@@ -69,7 +69,7 @@
 use flex_dyn::Model;
 use nalgebra::DVector;
 
-use crate::check::{at, check_input, check_output, getters, put};
+use crate::check::{at, check_input, check_output, check_size, getters, put};
 use crate::elastic::ElasticState;
 use crate::elastic::state::{GravityWork, LinkSample};
 use crate::error::{CtrlError, Result};
@@ -114,13 +114,7 @@ impl NonlinearCancellation {
     /// [`CtrlError::DimensionMismatch`] if `joints.len() != model.nv()`.
     pub fn new(model: &Model, joints: &NonlinearJoints) -> Result<Self> {
         let n = model.nv();
-        if joints.len() != n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "nonlinear joints",
-                expected: n,
-                got: joints.len(),
-            });
-        }
+        check_size("nonlinear joints", n, joints.len())?;
         Ok(Self {
             work: GravityWork::new(model),
             joints: joints.clone(),

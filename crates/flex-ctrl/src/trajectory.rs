@@ -20,7 +20,7 @@
 
 use core::f64::consts::FRAC_PI_2;
 
-use crate::check::check_param;
+use crate::check::{check_param, check_size};
 use crate::elastic::Reference;
 use crate::error::{CtrlError, Result};
 
@@ -116,13 +116,7 @@ pub trait Trajectory {
 }
 
 fn check_sample(n: usize, t: f64, out: &ReferenceSample) -> Result<()> {
-    if out.nv() != n {
-        return Err(CtrlError::DimensionMismatch {
-            what: "reference sample",
-            expected: n,
-            got: out.nv(),
-        });
-    }
+    check_size("reference sample", n, out.nv())?;
     if !t.is_finite() {
         return Err(CtrlError::NonFinite { what: "time t" });
     }
@@ -431,13 +425,7 @@ impl Waypoints {
             });
         };
         let n = first.len();
-        if times.len() != points.len() {
-            return Err(CtrlError::DimensionMismatch {
-                what: "waypoint times",
-                expected: points.len(),
-                got: times.len(),
-            });
-        }
+        check_size("waypoint times", points.len(), times.len())?;
         for p in &points {
             check_vector("waypoint", p, n)?;
         }

@@ -31,7 +31,7 @@ use flex_dyn::Model;
 use nalgebra::DVector;
 
 use crate::antagonistic::AntagonisticState;
-use crate::check::{at, check_input, check_output, check_params, getters, put};
+use crate::check::{at, check_input, check_output, check_params, check_size, getters, put};
 use crate::elastic::state::GravityWork;
 use crate::error::{CtrlError, Result};
 
@@ -333,24 +333,11 @@ impl AntagonisticConstantCancellation {
 }
 
 fn check_drives(model: &Model, drives: &ConstantAntagonisticDrives) -> Result<()> {
-    if drives.len() != model.nv() {
-        return Err(CtrlError::DimensionMismatch {
-            what: "antagonistic drives",
-            expected: model.nv(),
-            got: drives.len(),
-        });
-    }
-    Ok(())
+    check_size("antagonistic drives", model.nv(), drives.len())
 }
 
 fn check_alpha(alpha: &[f64], len: usize) -> Result<()> {
-    if alpha.len() != len {
-        return Err(CtrlError::DimensionMismatch {
-            what: "alpha",
-            expected: len,
-            got: alpha.len(),
-        });
-    }
+    check_size("alpha", len, alpha.len())?;
     for (i, a) in alpha.iter().enumerate() {
         crate::check::check_param(&format!("alpha[{i}]"), *a, true, "must be finite")?;
     }

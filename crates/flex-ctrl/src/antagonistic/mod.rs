@@ -25,8 +25,10 @@ pub use solver::{
 };
 pub use vsa::VsaCancellation;
 
-use crate::check::check_input;
-use crate::error::{CtrlError, Result};
+use crate::check::{check_input, split_blocks};
+#[cfg(doc)]
+use crate::error::CtrlError;
+use crate::error::Result;
 
 /// The measured state of n antagonistic joints with m motors each (Sects. 5–6 of
 /// 000_daacad520e10b47d.txt): link q, q̇ (n each), motors θ, θ̇ (m·n each, all first motors,
@@ -51,16 +53,11 @@ impl<'a> AntagonisticState<'a> {
     /// # Errors
     /// [`CtrlError::DimensionMismatch`] unless `x.len() == (2 + 2m)·n`.
     pub fn from_flat(x: &'a [f64], n: usize, m: usize) -> Result<Self> {
-        if x.len() != (2 + 2 * m) * n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "flat antagonistic state (q, theta, dq, dtheta)",
-                expected: (2 + 2 * m) * n,
-                got: x.len(),
-            });
-        }
-        let (q, rest) = x.split_at(n);
-        let (theta, rest) = rest.split_at(m * n);
-        let (dq, dtheta) = rest.split_at(n);
+        let [q, theta, dq, dtheta] = split_blocks(
+            "flat antagonistic state (q, theta, dq, dtheta)",
+            x,
+            [n, m * n, n, m * n],
+        )?;
         Ok(Self {
             q,
             theta,

@@ -38,7 +38,7 @@ use nalgebra::DVector;
 
 use crate::antagonistic::AntagonisticState;
 use crate::antagonistic::solver::{AntagonisticNewton, MATRIX_A, Mat2, NewtonOptions, solve_mat2};
-use crate::check::{at, check_input, check_output, getters, put};
+use crate::check::{at, check_input, check_output, check_size, getters, put};
 use crate::elastic::state::{GravityWork, LinkSample};
 use crate::error::{CtrlError, Result};
 use crate::joints::VsaJoints;
@@ -102,13 +102,7 @@ impl VsaCancellation {
     /// bound or non-finite/negative tolerances.
     pub fn with_options(model: &Model, joints: &VsaJoints, options: NewtonOptions) -> Result<Self> {
         let n = model.nv();
-        if joints.len() != n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "VSA joints",
-                expected: n,
-                got: joints.len(),
-            });
-        }
+        check_size("VSA joints", n, joints.len())?;
         #[allow(clippy::cast_precision_loss)]
         let iters = options.max_iterations as f64;
         crate::check::check_param(
@@ -268,18 +262,9 @@ impl VsaCancellation {
         );
         // (39): θ̈ = 𝒜⁻¹(𝒜₀θ̈₀ + r), τ_i = B_i θ̈_i + D_θ,i θ̇_i − τ_e(φ_i).
         let (u1, u2) = solve_mat2(&matrix(&e1, &e2), rhs, singular, MATRIX_A)?;
-        put(
-            self.tau.as_mut_slice(),
-            j1,
-            b1 * u1 + d1 * dth1 - e1.tau,
-            "tau",
-        )?;
-        put(
-            self.tau.as_mut_slice(),
-            j2,
-            b2 * u2 + d2 * dth2 - e2.tau,
-            "tau",
-        )?;
+        let tau = self.tau.as_mut_slice();
+        put(tau, j1, b1 * u1 + d1 * dth1 - e1.tau, "tau")?;
+        put(tau, j2, b2 * u2 + d2 * dth2 - e2.tau, "tau")?;
         put(self.phi0.as_mut_slice(), j1, sol.phi10, "phi0")?;
         put(self.phi0.as_mut_slice(), j2, sol.phi20, "phi0")?;
         put(self.dphi0.as_mut_slice(), j1, dphi10, "dphi0")?;

@@ -26,7 +26,7 @@ use flex_dyn::Model;
 use nalgebra::DVector;
 use serde::Deserialize;
 
-use crate::check::{check_params, getters};
+use crate::check::{check_params, check_size, getters};
 use crate::error::{CtrlError, Result};
 
 /// Diagonal drive parameters of an n-joint elastic robot, eqs. (1–2) of
@@ -158,13 +158,6 @@ impl ElasticDrives {
 
     /// Check that these drives fit `model` (one per joint).
     pub fn check_model(&self, model: &Model) -> Result<()> {
-        if self.len() != model.nv() {
-            return Err(CtrlError::DimensionMismatch {
-                what: "drives",
-                expected: model.nv(),
-                got: self.len(),
-            });
-        }
-        Ok(())
+        check_size("drives", model.nv(), self.len())
     }
 }

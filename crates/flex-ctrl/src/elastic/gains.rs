@@ -5,7 +5,7 @@
 
 use nalgebra::DVector;
 
-use crate::check::check_elements;
+use crate::check::{check_elements, check_size};
 use crate::error::{CtrlError, Result};
 
 /// Diagonal PD gains K_P, K_D (per joint, each > 0).
@@ -18,13 +18,7 @@ pub struct PdGains {
 impl PdGains {
     /// Gains from per-joint values (same length, finite, > 0).
     pub fn new(kp: &[f64], kd: &[f64]) -> Result<Self> {
-        if kd.len() != kp.len() {
-            return Err(CtrlError::DimensionMismatch {
-                what: "kd",
-                expected: kp.len(),
-                got: kd.len(),
-            });
-        }
+        check_size("kd", kp.len(), kd.len())?;
         check_elements("K_P", kp, true)?;
         check_elements("K_D", kd, true)?;
         Ok(Self {
@@ -49,14 +43,7 @@ impl PdGains {
     }
 
     pub(crate) fn check(&self, n: usize) -> Result<()> {
-        if self.kp.len() != n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "gains",
-                expected: n,
-                got: self.kp.len(),
-            });
-        }
-        Ok(())
+        check_size("gains", n, self.kp.len())
     }
 }
 
@@ -72,13 +59,7 @@ impl FlGains {
     pub fn new(k0: &[f64], k1: &[f64], k2: &[f64], k3: &[f64]) -> Result<Self> {
         let n = k0.len();
         for (what, x) in [("K1", k1), ("K2", k2), ("K3", k3)] {
-            if x.len() != n {
-                return Err(CtrlError::DimensionMismatch {
-                    what,
-                    expected: n,
-                    got: x.len(),
-                });
-            }
+            check_size(what, n, x.len())?;
         }
         for (i, (((&a0, &a1), &a2), &a3)) in k0.iter().zip(k1).zip(k2).zip(k3).enumerate() {
             let hurwitz = [a0, a1, a2, a3].iter().all(|a| a.is_finite() && *a > 0.0)

@@ -8,9 +8,11 @@ use flex_dyn::{
 };
 use nalgebra::DVector;
 
-use crate::check::{at, check_input, check_output};
+use crate::check::{at, check_input, check_output, split_blocks};
 use crate::elastic::drives::ElasticDrives;
-use crate::error::{CtrlError, Result};
+#[cfg(doc)]
+use crate::error::CtrlError;
+use crate::error::Result;
 
 /// The measured full state (q, θ, q̇, θ̇) of an elastic-joint robot (each of size nv).
 ///
@@ -36,16 +38,8 @@ impl<'a> ElasticState<'a> {
     /// # Errors
     /// [`CtrlError::DimensionMismatch`] unless `x.len() == 4n`.
     pub fn from_flat(x: &'a [f64], n: usize) -> Result<Self> {
-        if x.len() != 4 * n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "flat elastic state (q, theta, dq, dtheta)",
-                expected: 4 * n,
-                got: x.len(),
-            });
-        }
-        let (q, rest) = x.split_at(n);
-        let (theta, rest) = rest.split_at(n);
-        let (dq, dtheta) = rest.split_at(n);
+        let [q, theta, dq, dtheta] =
+            split_blocks("flat elastic state (q, theta, dq, dtheta)", x, [n; 4])?;
         Ok(Self {
             q,
             theta,

@@ -16,11 +16,11 @@
 use flex_dyn::{Data, Model, rnea_derivatives};
 use nalgebra::DVector;
 
-use crate::check::{check_input, check_output, getters, izip};
+use crate::check::{check_input, check_output, check_size, getters, izip};
 use crate::elastic::drives::ElasticDrives;
 use crate::elastic::gains::{FlGains, PdGains};
 use crate::elastic::state::{ElasticRobot, ElasticState, LinkWork};
-use crate::error::{CtrlError, Result};
+use crate::error::Result;
 
 /// A reference link trajectory sample q_d and its first four time derivatives (each size nv).
 #[derive(Debug, Clone, Copy)]
@@ -68,13 +68,7 @@ impl FeedbackLinearization {
     pub fn new(model: &Model, drives: &ElasticDrives, gains: &FlGains) -> Result<Self> {
         let robot = ElasticRobot::new(model, drives)?;
         let n = model.nv();
-        if gains.gains()[0].len() != n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "gains",
-                expected: n,
-                got: gains.gains()[0].len(),
-            });
-        }
+        check_size("gains", n, gains.gains()[0].len())?;
         Ok(Self {
             robot,
             gains: gains.clone(),

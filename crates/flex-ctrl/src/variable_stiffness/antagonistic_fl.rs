@@ -10,7 +10,7 @@ use super::devices::{AntagonisticDevice, DeviceEval, DeviceFunctions, motor_torq
 use super::linearization::{FlWork, PsState, VsGains};
 use super::model::VsReference;
 use super::{at, atv, check_positive, put};
-use crate::check::{check_input, check_output, getters, izip};
+use crate::check::{check_input, check_output, check_size, getters, izip};
 use crate::error::{CtrlError, Result};
 
 /// The second derivatives of the elastic torque e = F(s)g(δ) and of the joint stiffness
@@ -131,13 +131,7 @@ impl<D: DeviceFunctions> AntagonisticFl<D> {
         gains: &VsGains,
     ) -> Result<Self> {
         let n = model.nv();
-        if devices.len() != n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "devices",
-                expected: n,
-                got: devices.len(),
-            });
-        }
+        check_size("devices", n, devices.len())?;
         let work = FlWork::new(model, gains)?;
         check_positive("B", motor_inertia, n)?;
         let z = || DVector::zeros(n);

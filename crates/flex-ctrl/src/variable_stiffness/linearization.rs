@@ -12,7 +12,7 @@ use nalgebra::{DMatrix, DVector};
 use super::devices::DeviceFunctions;
 use super::model::*;
 use super::{at, atv, check_beta_gamma, check_positive, put};
-use crate::check::{check_input, check_output, getters};
+use crate::check::{check_input, check_output, check_size, getters};
 use crate::elastic::FlGains;
 use crate::error::{CtrlError, Result};
 
@@ -36,13 +36,7 @@ impl VsGains {
     pub fn new(position: &FlGains, pk0: &[f64], pk1: &[f64]) -> Result<Self> {
         let n = position.gains()[0].len();
         for (what, x) in [("P_k0", pk0), ("P_k1", pk1)] {
-            if x.len() != n {
-                return Err(CtrlError::DimensionMismatch {
-                    what,
-                    expected: n,
-                    got: x.len(),
-                });
-            }
+            check_size(what, n, x.len())?;
         }
         for (i, (a0, a1)) in pk0.iter().zip(pk1).enumerate() {
             if !(a0.is_finite() && a1.is_finite() && *a0 > 0.0 && *a1 > 0.0) {
@@ -116,13 +110,7 @@ impl FlWork {
     /// Buffers for `model`; `gains` must be for its n joints.
     pub(super) fn new(model: &Model, gains: &VsGains) -> Result<Self> {
         let n = model.nv();
-        if gains.nv() != n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "gains",
-                expected: n,
-                got: gains.nv(),
-            });
-        }
+        check_size("gains", n, gains.nv())?;
         let z = || DVector::zeros(n);
         Ok(Self {
             model: model.clone(),
@@ -508,13 +496,7 @@ impl<S: StiffnessDynamics> VariableStiffnessFl<S> {
     /// As [`Self::decoupling_matrix`]; [`CtrlError::DimensionMismatch`] if `z.len() != 6n`.
     pub fn linearizing_coordinates(&mut self, x: &VsState<'_>, z: &mut [f64]) -> Result<()> {
         let n = self.nv();
-        if z.len() != 6 * n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "z",
-                expected: 6 * n,
-                got: z.len(),
-            });
-        }
+        check_size("z", 6 * n, z.len())?;
         self.core.coefficients(&self.stiffness, x)?;
         self.core.link_derivatives(x)?;
         let parts: [&[f64]; 6] = [

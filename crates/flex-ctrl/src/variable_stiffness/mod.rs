@@ -145,7 +145,7 @@ pub use model::{
 
 use nalgebra::DVector;
 
-use crate::check::check_elements;
+use crate::check::{check_elements, check_size};
 use crate::error::{CtrlError, Result};
 
 // Per-joint access for the laws of this module. Sizes are checked on entry, so the
@@ -169,13 +169,7 @@ pub(super) fn put(x: &mut DVector<f64>, i: usize, v: f64) {
 }
 
 pub(super) fn check_positive(what: &str, x: &[f64], n: usize) -> Result<()> {
-    if x.len() != n {
-        return Err(CtrlError::DimensionMismatch {
-            what: "motor inertia B",
-            expected: n,
-            got: x.len(),
-        });
-    }
+    check_size("motor inertia B", n, x.len())?;
     check_elements(what, x, true)
 }
 

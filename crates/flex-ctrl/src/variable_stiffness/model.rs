@@ -7,7 +7,7 @@ use nalgebra::DVector;
 
 use super::devices::DeviceFunctions;
 use super::{at, atv, check_positive, put};
-use crate::check::{check_input, check_output, getters};
+use crate::check::{check_input, check_output, getters, split_blocks};
 use crate::elastic::Reference;
 use crate::error::{CtrlError, Result};
 use crate::jet::Jet;
@@ -39,18 +39,11 @@ impl<'a> VsState<'a> {
     /// # Errors
     /// [`CtrlError::DimensionMismatch`] unless `x.len() == 6n`.
     pub fn from_flat(x: &'a [f64], n: usize) -> Result<Self> {
-        if x.len() != 6 * n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "flat variable-stiffness state (q, theta, dq, dtheta, k, dk)",
-                expected: 6 * n,
-                got: x.len(),
-            });
-        }
-        let (q, rest) = x.split_at(n);
-        let (theta, rest) = rest.split_at(n);
-        let (dq, rest) = rest.split_at(n);
-        let (dtheta, rest) = rest.split_at(n);
-        let (k, dk) = rest.split_at(n);
+        let [q, theta, dq, dtheta, k, dk] = split_blocks(
+            "flat variable-stiffness state (q, theta, dq, dtheta, k, dk)",
+            x,
+            [n; 6],
+        )?;
         Ok(Self {
             q,
             dq,
