@@ -243,7 +243,7 @@ impl RestToRest {
         (&self.start, &self.goal)
     }
 
-    /// Start time and duration [s].
+    /// Start time and duration \[s\].
     #[must_use]
     pub fn timing(&self) -> (f64, f64) {
         (self.t0, self.duration)
@@ -303,7 +303,7 @@ pub struct SineTerm {
 }
 
 impl SineTerm {
-    /// Per-joint amplitude a, angular frequency ω [rad/s] and phase φ [rad] (same length).
+    /// Per-joint amplitude a, angular frequency ω [rad/s] and phase φ \[rad\] (same length).
     ///
     /// # Errors
     /// [`CtrlError::DimensionMismatch`], [`CtrlError::NonFinite`].
@@ -319,7 +319,7 @@ impl SineTerm {
         })
     }
 
-    /// Amplitudes, angular frequencies [rad/s] and phases [rad].
+    /// Amplitudes, angular frequencies [rad/s] and phases \[rad\].
     #[must_use]
     pub fn parts(&self) -> (&[f64], &[f64], &[f64]) {
         (&self.amplitude, &self.omega, &self.phase)
@@ -495,7 +495,7 @@ impl Trajectory for Waypoints {
 // Steps
 // ---------------------------------------------------------------------------------------
 
-/// A piecewise-constant profile: `values[i]` on [times[i], times[i+1]) (the last value
+/// A piecewise-constant profile: `values[i]` on \[times\[i\], times\[i+1\]) (the last value
 /// after the last time, the first one before `times[0]`); derivatives zero.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Steps {
