@@ -10,7 +10,7 @@ use super::devices::{AntagonisticDevice, DeviceEval, DeviceFunctions, motor_torq
 use super::linearization::{FlWork, PsState, VsGains};
 use super::model::VsReference;
 use super::{at, atv, check_positive, put};
-use crate::check::{check_input, check_output, check_size, getters, izip};
+use crate::check::{check_output, check_size, getters, izip};
 use crate::error::{CtrlError, Result};
 
 /// The second derivatives of the elastic torque e = F(s)g(δ) and of the joint stiffness
@@ -258,9 +258,7 @@ impl<D: DeviceFunctions> AntagonisticFl<D> {
         v_q: &[f64],
         v_k: &[f64],
     ) -> Result<PsCommand<'_>> {
-        let n = self.nv();
-        check_input("v_q", v_q, n)?;
-        check_input("v_k", v_k, n)?;
+        self.work.check_input(v_q, v_k)?;
         self.prepare(x)?;
         self.link_derivatives(x)?;
         self.work.set_input(v_q, v_k);

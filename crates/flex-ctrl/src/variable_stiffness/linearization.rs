@@ -175,7 +175,14 @@ impl FlWork {
         Ok(())
     }
 
-    /// The new inputs (v_q, v_k) given (the inner law; sizes checked by the caller).
+    /// Check the new inputs (v_q, v_k) of the inner law: n each, finite.
+    pub(super) fn check_input(&self, v_q: &[f64], v_k: &[f64]) -> Result<()> {
+        let n = self.model.nv();
+        check_input("v_q", v_q, n)?;
+        check_input("v_k", v_k, n)
+    }
+
+    /// The new inputs (v_q, v_k) given (the inner law; checked by [`Self::check_input`]).
     pub(super) fn set_input(&mut self, v_q: &[f64], v_k: &[f64]) {
         self.v_q.copy_from_slice(v_q);
         self.v_k.copy_from_slice(v_k);
@@ -225,8 +232,7 @@ impl FlWork {
             self.col.fill(0.0);
             put(&mut self.col, j, 1.0);
             mass_solve_in_place(&self.model, &self.data, self.col.as_mut_slice())?;
-            for i in 0..n {
-                let m = atv(&self.col, i);
+            for (i, m) in self.col.as_slice().iter().enumerate() {
                 if let Some(e) = self.qmat.get_mut((i, j)) {
                     *e = m * u_tau;
                 }
@@ -352,7 +358,7 @@ impl KCore {
         check_output("stiffness input", &self.input)
     }
 
-    /// Q(x_e) into `work.qmat` (after [`Self::coefficients`]).
+    /// Q(x_e) into `qmat` (after [`Self::coefficients`]).
     fn fill_decoupling(&mut self, x: &VsState<'_>) -> Result<()> {
         let n = self.work.model.nv();
         let (b, gamma) = (&self.b, &self.gamma);
@@ -451,9 +457,7 @@ impl<S: StiffnessDynamics> VariableStiffnessFl<S> {
         v_q: &[f64],
         v_k: &[f64],
     ) -> Result<VsCommand<'_>> {
-        let n = self.nv();
-        check_input("v_q", v_q, n)?;
-        check_input("v_k", v_k, n)?;
+        self.core.work.check_input(v_q, v_k)?;
         self.core.with_input(&self.stiffness, x, v_q, v_k)?;
         Ok(self.command())
     }
@@ -628,10 +632,8 @@ impl<D: DeviceFunctions> VariableStiffnessFl<LinearDeviceStiffness<D>> {
         v_q: &[f64],
         v_k: &[f64],
     ) -> Result<VsCommand<'_>> {
-        let n = self.nv();
-        x.check(n)?;
-        check_input("v_q", v_q, n)?;
-        check_input("v_k", v_k, n)?;
+        x.check(self.nv())?;
+        self.core.work.check_input(v_q, v_k)?;
         self.stiffness.set_actuator_state(x.s, x.ds)?;
         let xs = k_state(x, &self.stiffness);
         self.core.with_input(&self.stiffness, &xs, v_q, v_k)?;
