@@ -3,13 +3,16 @@
 //! and q⁽³⁾ from its time derivative.
 
 use flex_dyn::{
-    Data, Model, cholesky, crba, mass_solve_in_place, nonlinear_effects, rnea_first_derivative,
+    Data, Model, cholesky, crba, gravity_derivatives, mass_solve_in_place, nonlinear_effects,
+    rnea_first_derivative,
 };
 use nalgebra::DVector;
 
-use crate::check::{check_input, check_output};
+use crate::check::{at, check_input, check_output, split_blocks};
 use crate::elastic::drives::ElasticDrives;
-use crate::error::{CtrlError, Result};
+#[cfg(doc)]
+use crate::error::CtrlError;
+use crate::error::Result;
 
 /// The measured full state (q, θ, q̇, θ̇) of an elastic-joint robot (each of size nv).
 ///
@@ -35,16 +38,8 @@ impl<'a> ElasticState<'a> {
     /// # Errors
     /// [`CtrlError::DimensionMismatch`] unless `x.len() == 4n`.
     pub fn from_flat(x: &'a [f64], n: usize) -> Result<Self> {
-        if x.len() != 4 * n {
-            return Err(CtrlError::DimensionMismatch {
-                what: "flat elastic state (q, theta, dq, dtheta)",
-                expected: 4 * n,
-                got: x.len(),
-            });
-        }
-        let (q, rest) = x.split_at(n);
-        let (theta, rest) = rest.split_at(n);
-        let (dq, dtheta) = rest.split_at(n);
+        let [q, theta, dq, dtheta] =
+            split_blocks("flat elastic state (q, theta, dq, dtheta)", x, [n; 4])?;
         Ok(Self {
             q,
             theta,
@@ -97,6 +92,87 @@ pub(crate) fn link_acceleration(
     check_output("link acceleration", qdd)
 }
 
+/// Workspace of the gravity-cancellation laws whose flexibility torque on the links is
+/// computed by the law ((26), (39), (54) of 000_daacad520e10b47d.txt): the model, q̈ from
+/// the link equation and g, ġ, g̈ along (q, q̇, q̈).
+#[derive(Debug, Clone)]
+pub(crate) struct GravityWork {
+    pub model: Model,
+    /// g, ġ, g̈ (`data.g`, `data.dg`, `data.ddg`) after [`Self::update`].
+    pub data: Data,
+    /// Total flexibility torque on each link; set by the law before [`Self::update`].
+    pub tau_link: DVector<f64>,
+    /// q̈ from the link equation.
+    pub qdd: DVector<f64>,
+}
+
+/// g, ġ, g̈ and q̈ of one joint, from [`GravityWork::joint`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LinkSample {
+    pub g: f64,
+    pub dg: f64,
+    pub ddg: f64,
+    pub qdd: f64,
+}
+
+impl GravityWork {
+    /// Buffers for `model`.
+    pub fn new(model: &Model) -> Self {
+        let n = model.nv();
+        Self {
+            model: model.clone(),
+            data: Data::new(model),
+            tau_link: DVector::zeros(n),
+            qdd: DVector::zeros(n),
+        }
+    }
+
+    /// q̈ from the link equation with `tau_link` ([`link_acceleration`]), then g, ġ, g̈ along
+    /// (q, q̇, q̈).
+    pub fn update(&mut self, q: &[f64], dq: &[f64], d_q: &DVector<f64>) -> Result<()> {
+        link_acceleration(
+            &self.model,
+            &mut self.data,
+            q,
+            dq,
+            d_q,
+            &self.tau_link,
+            &mut self.qdd,
+        )?;
+        gravity_derivatives(&self.model, &mut self.data, q, dq, self.qdd.as_slice())?;
+        Ok(())
+    }
+
+    /// g, ġ, g̈ and q̈ of joint `j` after [`Self::update`].
+    pub fn joint(&self, j: usize) -> Result<LinkSample> {
+        Ok(LinkSample {
+            g: at(self.data.g.as_slice(), j, "g")?,
+            dg: at(self.data.dg.as_slice(), j, "dg")?,
+            ddg: at(self.data.ddg.as_slice(), j, "ddg")?,
+            qdd: at(self.qdd.as_slice(), j, "qdd")?,
+        })
+    }
+}
+
+/// The model of an elastic-joint law and its drives (model (1–2)), checked to fit (one drive
+/// per joint).
+#[derive(Debug, Clone)]
+pub(crate) struct ElasticRobot {
+    pub model: Model,
+    pub drives: ElasticDrives,
+}
+
+impl ElasticRobot {
+    /// `model` and `drives`, or the error of [`ElasticDrives::check_model`].
+    pub fn new(model: &Model, drives: &ElasticDrives) -> Result<Self> {
+        drives.check_model(model)?;
+        Ok(Self {
+            model: model.clone(),
+            drives: drives.clone(),
+        })
+    }
+}
+
 /// Workspace shared by the elastic-joint laws: q̈ and q⁽³⁾ of the link from the state.
 #[derive(Debug, Clone)]
 pub(crate) struct LinkWork {
@@ -127,12 +203,8 @@ impl LinkWork {
     /// q̈ = M⁻¹(K(θ − q) − c − g − D_q q̇), the link equation (1) solved for q̈ (through
     /// [`link_acceleration`] with τ_link = K(q − θ)); leaves the Cholesky factor of M(q) in
     /// `data.chol`.
-    pub fn link_acceleration(
-        &mut self,
-        model: &Model,
-        drives: &ElasticDrives,
-        s: &ElasticState<'_>,
-    ) -> Result<()> {
+    pub fn link_acceleration(&mut self, robot: &ElasticRobot, s: &ElasticState<'_>) -> Result<()> {
+        let (model, drives) = (&robot.model, &robot.drives);
         for (((t, k), q), th) in self
             .tau_link
             .as_mut_slice()
@@ -157,12 +229,8 @@ impl LinkWork {
     /// q⁽³⁾ = M⁻¹(K(θ̇ − q̇) − D_q q̈ − [Ṁq̈ + ṅ]) from the time derivative of (1), where
     /// Ṁq̈ + ṅ = τ̇_rnea(q, q̇, q̈, 0) (one first-order high-order RNEA pass). Call
     /// [`Self::link_acceleration`] first. Overwrites `data.tau` with τ_rnea(q, q̇, q̈).
-    pub fn link_jerk(
-        &mut self,
-        model: &Model,
-        drives: &ElasticDrives,
-        s: &ElasticState<'_>,
-    ) -> Result<()> {
+    pub fn link_jerk(&mut self, robot: &ElasticRobot, s: &ElasticState<'_>) -> Result<()> {
+        let (model, drives) = (&robot.model, &robot.drives);
         rnea_first_derivative(
             model,
             &mut self.data,

@@ -145,6 +145,7 @@ pub use model::{
 
 use nalgebra::DVector;
 
+use crate::check::{check_elements, check_size};
 use crate::error::{CtrlError, Result};
 
 // Per-joint access for the laws of this module. Sizes are checked on entry, so the
@@ -168,21 +169,20 @@ pub(super) fn put(x: &mut DVector<f64>, i: usize, v: f64) {
 }
 
 pub(super) fn check_positive(what: &str, x: &[f64], n: usize) -> Result<()> {
-    if x.len() != n {
-        return Err(CtrlError::DimensionMismatch {
-            what: "motor inertia B",
-            expected: n,
-            got: x.len(),
+    check_size("motor inertia B", n, x.len())?;
+    check_elements(what, x, true)
+}
+
+/// (β, γ) of a stiffness model at one joint must be finite, and γ nonzero (else `singular`:
+/// the matrix that is singular).
+pub(super) fn check_beta_gamma(beta: f64, gamma: f64, singular: &'static str) -> Result<()> {
+    if !(beta.is_finite() && gamma.is_finite()) {
+        return Err(CtrlError::NonFinite {
+            what: "stiffness-model coefficients (beta, gamma)",
         });
     }
-    for (i, v) in x.iter().enumerate() {
-        if !v.is_finite() || *v <= 0.0 {
-            return Err(CtrlError::InvalidParameter {
-                what: format!("{what}[{i}]"),
-                value: *v,
-                reason: "must be finite and > 0",
-            });
-        }
+    if gamma == 0.0 {
+        return Err(CtrlError::Singular { what: singular });
     }
     Ok(())
 }
