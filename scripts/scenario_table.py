@@ -128,6 +128,38 @@ def render(binary: Path) -> str:
         f"({sci(panda_20['max_tracking_error'])} after 20 s; {sci(panda_5k['max_tracking_error'])} at 5 kHz; "
         f"{sci(panda_cont['max_tracking_error'])} in",
         "  continuous mode).",
+    ]
+    # Sampled control: zero-order vs predictive hold at 1 kHz and 5 kHz.
+    sampled = [
+        ("elastic-cancel", "max_link_error"),
+        ("cubic-cancel", "max_link_error"),
+        ("antagonistic-cancel", "max_link_error"),
+        ("elastic-fl", "max_error_last_second"),
+        ("panda-elastic-fl", "max_tracking_error"),
+        ("vsa-fl", "max_error_last_second"),
+    ]
+    out += [
+        "",
+        "### Sampled control: zero-order and predictive hold",
+        "",
+        "A law held over a control period T (zero-order hold, ZOH) loses its exactness at first",
+        "order in T. The predictive hold (`--hold predictive`, `hold=\"predictive\"`, `run.hold`)",
+        "evaluates the law at the state predicted half a period ahead by the controller's own",
+        "model and holds that: second order in T, for one prediction over T/2 per period (about",
+        "50 % more plant evaluations); with a wrong model the evaluation point moves by O(T × the",
+        "model error). The check figures of the table above, default durations:",
+        "",
+        "| scenario | continuous | ZOH 1 kHz | ZOH 5 kHz | predictive 1 kHz | predictive 5 kHz |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for name, key in sampled:
+        cells = [sci(run(binary, name, "--mode", "continuous")[key])]
+        for hold in ("zoh", "predictive"):
+            for period in ("1e-3", "2e-4"):
+                f = run(binary, name, "--mode", "sampled", "--control-period", period, "--hold", hold)
+                cells.append(sci(f[key]))
+        out.append(f"| `{name}` | " + " | ".join(cells) + " |")
+    out += [
         "",
         "### Regulation baselines beside the PD with cancellation",
         "",
