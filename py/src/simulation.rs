@@ -284,25 +284,7 @@ impl PySimulation {
             let x = &mut *x;
             py.detach(move || job(x))
         };
-        let summary = match outcome.run {
-            Ok(s) => s,
-            Err(e) => {
-                return Err(match outcome.interrupt {
-                    Some(i) => i,
-                    None => self.raise(py, e),
-                });
-            }
-        };
-        outcome.finish.or_raise(py)?;
-        let memory = &outcome.memory;
-        let out = result_dict(py, memory.meta(), &|c| memory.channel(c))?;
-        let s = summary_dict(py, &summary)?;
-        for (name, value) in &summary.figures {
-            s.set_item(*name, *value)?;
-        }
-        s.set_item(summary.check, summary.value)?;
-        out.set_item("summary", s)?;
-        Ok(out)
+        run_result(py, outcome, |e| self.raise(py, e))
     }
 
     /// One RK4 step (dt).
@@ -376,12 +358,22 @@ fn run_setup<'py>(
             |sink: &mut dyn Sink, progress| experiment.run(sink, progress),
         )
     });
+    run_result(py, outcome, |e| to_py_err(py, e))
+}
+
+/// The result dict of a finished run (as `fj.simulate`'s, the summary's figures also as
+/// top-level keys of `summary`), or its error: the pending Python signal, else `raise(e)`.
+fn run_result<'py>(
+    py: Python<'py>,
+    outcome: crate::sim::Outcome,
+    raise: impl FnOnce(SimError) -> PyErr,
+) -> PyResult<Bound<'py, PyDict>> {
     let summary = match outcome.run {
         Ok(s) => s,
         Err(e) => {
             return Err(match outcome.interrupt {
                 Some(i) => i,
-                None => to_py_err(py, e),
+                None => raise(e),
             });
         }
     };
