@@ -53,9 +53,9 @@ pub use antagonistic::{
     solve_antagonistic_with,
 };
 pub use elastic::{
-    CancellingPd, ElasticDrives, ElasticState, FeedbackLinearization, Feedforward,
-    FeedforwardOutput, FlGains, GravityCancellation, LinearTracking, MotorPd, PdConstantGravity,
-    PdGains, PdOnlineGravity, PdQuasiStatic, QuasiStaticOptions, Reference,
+    CancellingPd, ElasticDrives, ElasticDrivesBuilder, ElasticState, FeedbackLinearization,
+    Feedforward, FeedforwardOutput, FlGains, GravityCancellation, LinearTracking, MotorPd,
+    PdConstantGravity, PdGains, PdOnlineGravity, PdQuasiStatic, QuasiStaticOptions, Reference,
 };
 pub use error::{CtrlError, Result};
 pub use jet::{Jet, Real};

@@ -74,6 +74,30 @@ impl ElasticDrives {
         })
     }
 
+    /// Named-parameter construction (no positional B/K swap):
+    ///
+    /// ```
+    /// use flex_ctrl::ElasticDrives;
+    /// let d = ElasticDrives::builder(7)
+    ///     .motor_inertia(0.5)      // B [kg·m²], every joint
+    ///     .stiffness(5000.0)       // K [N·m/rad]
+    ///     .link_damping(0.1)       // D_q (optional, default 0)
+    ///     .build()?;
+    /// assert_eq!(d.stiffness()[3], 5000.0);
+    /// assert_eq!(d.motor_damping()[3], 0.0);
+    /// # Ok::<(), flex_ctrl::CtrlError>(())
+    /// ```
+    #[must_use]
+    pub fn builder(n: usize) -> ElasticDrivesBuilder {
+        ElasticDrivesBuilder {
+            n,
+            b: None,
+            k: None,
+            d_q: None,
+            d_theta: None,
+        }
+    }
+
     /// The same drive on each of `n` joints.
     pub fn uniform(n: usize, b: f64, k: f64, d_q: f64, d_theta: f64) -> Result<Self> {
         Self::new(&vec![b; n], &vec![k; n], &vec![d_q; n], &vec![d_theta; n])
@@ -159,5 +183,98 @@ impl ElasticDrives {
     /// Check that these drives fit `model` (one per joint).
     pub fn check_model(&self, model: &Model) -> Result<()> {
         check_size("drives", model.nv(), self.len())
+    }
+}
+
+/// Named-parameter builder of [`ElasticDrives`] (from [`ElasticDrives::builder`]): each
+/// parameter as one value for every joint or, with the `_per_joint` setters, one per joint.
+/// B and K are required; D_q and D_θ default to 0.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElasticDrivesBuilder {
+    n: usize,
+    b: Option<Vec<f64>>,
+    k: Option<Vec<f64>>,
+    d_q: Option<Vec<f64>>,
+    d_theta: Option<Vec<f64>>,
+}
+
+impl ElasticDrivesBuilder {
+    /// Motor inertia B (> 0) on every joint.
+    #[must_use]
+    pub fn motor_inertia(mut self, b: f64) -> Self {
+        self.b = Some(vec![b; self.n]);
+        self
+    }
+
+    /// Motor inertias B, one per joint.
+    #[must_use]
+    pub fn motor_inertia_per_joint(mut self, b: &[f64]) -> Self {
+        self.b = Some(b.to_vec());
+        self
+    }
+
+    /// Joint stiffness K (> 0) on every joint.
+    #[must_use]
+    pub fn stiffness(mut self, k: f64) -> Self {
+        self.k = Some(vec![k; self.n]);
+        self
+    }
+
+    /// Joint stiffnesses K, one per joint.
+    #[must_use]
+    pub fn stiffness_per_joint(mut self, k: &[f64]) -> Self {
+        self.k = Some(k.to_vec());
+        self
+    }
+
+    /// Link damping D_q (≥ 0) on every joint.
+    #[must_use]
+    pub fn link_damping(mut self, d: f64) -> Self {
+        self.d_q = Some(vec![d; self.n]);
+        self
+    }
+
+    /// Link damping D_q, one per joint.
+    #[must_use]
+    pub fn link_damping_per_joint(mut self, d: &[f64]) -> Self {
+        self.d_q = Some(d.to_vec());
+        self
+    }
+
+    /// Motor damping D_θ (≥ 0) on every joint.
+    #[must_use]
+    pub fn motor_damping(mut self, d: f64) -> Self {
+        self.d_theta = Some(vec![d; self.n]);
+        self
+    }
+
+    /// Motor damping D_θ, one per joint.
+    #[must_use]
+    pub fn motor_damping_per_joint(mut self, d: &[f64]) -> Self {
+        self.d_theta = Some(d.to_vec());
+        self
+    }
+
+    /// The drives.
+    ///
+    /// # Errors
+    /// [`CtrlError::InvalidParameter`] if B or K was not given or a value is out of range;
+    /// [`CtrlError::DimensionMismatch`] for a per-joint list of the wrong length.
+    pub fn build(self) -> Result<ElasticDrives> {
+        let missing = |what: &str| CtrlError::InvalidParameter {
+            what: format!("drives builder: {what}"),
+            value: f64::NAN,
+            reason: "missing (call .motor_inertia(..) and .stiffness(..))",
+        };
+        let b = self.b.ok_or_else(|| missing("motor inertia B"))?;
+        let k = self.k.ok_or_else(|| missing("stiffness K"))?;
+        let zeros = || vec![0.0; self.n];
+        check_params("B", &b, self.n, true)?;
+        ElasticDrives::new(
+            &b,
+            &k,
+            &self.d_q.unwrap_or_else(zeros),
+            &self.d_theta.unwrap_or_else(zeros),
+        )
     }
 }

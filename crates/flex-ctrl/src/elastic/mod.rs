@@ -27,7 +27,7 @@ pub mod state;
 pub mod tracking;
 
 pub use cancellation::{CancellingPd, GravityCancellation};
-pub use drives::ElasticDrives;
+pub use drives::{ElasticDrives, ElasticDrivesBuilder};
 pub use gains::{FlGains, PdGains};
 pub use regulation::{
     MotorPd, PdConstantGravity, PdOnlineGravity, PdQuasiStatic, QuasiStaticOptions,

@@ -1,0 +1,45 @@
+//! Every drives file shipped in `assets/drives/` loads for its robot and gives finite,
+//! positive parameters for every joint; a missing file is an error naming the path.
+#![allow(clippy::unwrap_used, clippy::panic)]
+
+use std::path::Path;
+
+use flex_ctrl::ElasticDrives;
+use flex_dyn::{Model, samples};
+
+fn assets() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets"))
+}
+
+#[test]
+fn every_shipped_drives_file_fits_its_robot() {
+    let urdf = |name: &str| Model::from_urdf_file(assets().join("urdf").join(name)).unwrap();
+    let cases: Vec<(&str, Model)> = vec![
+        ("panda.toml", samples::panda().unwrap()),
+        ("panda.toml", samples::panda_arm().unwrap()),
+        ("ur5.toml", samples::ur5().unwrap()),
+        ("ur10.toml", urdf("ur10.urdf")),
+        ("xarm7.toml", urdf("xarm7.urdf")),
+        ("baxter.toml", samples::baxter().unwrap()),
+    ];
+    for (file, model) in cases {
+        let d = ElasticDrives::from_toml_file(assets().join("drives").join(file), &model)
+            .unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert_eq!(d.len(), model.nv(), "{file}");
+        assert!(d.motor_inertia().iter().all(|b| b.is_finite() && *b > 0.0));
+        assert!(d.stiffness().iter().all(|k| k.is_finite() && *k > 0.0));
+    }
+    // Per-joint overrides took effect.
+    let ur5 = samples::ur5().unwrap();
+    let d = ElasticDrives::from_toml_file(assets().join("drives/ur5.toml"), &ur5).unwrap();
+    let wrist = ur5.joint_index("wrist_1_joint").unwrap();
+    assert_eq!(d.stiffness()[wrist], 2000.0);
+    assert_eq!(d.stiffness()[0], 5000.0);
+}
+
+#[test]
+fn a_missing_drives_file_names_its_path() {
+    let e = ElasticDrives::from_toml_file("/no/such/drives.toml", &samples::ur5().unwrap())
+        .unwrap_err();
+    assert!(e.to_string().contains("/no/such/drives.toml"), "{e}");
+}
