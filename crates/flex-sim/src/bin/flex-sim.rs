@@ -17,8 +17,12 @@
 //!
 //! Prints a one-line summary with the scenario's check figure. Exit status: 0 on success,
 //! 1 on any error (unknown name, bad flag, controller error mid-run — the MCAP file keeps
-//! what was logged), 2 when the run finished but its pass criterion did not hold, 130 on
-//! Ctrl-C (the file is finished properly).
+//! what was logged, as far as it could be written: a failed write, e.g. a full disk or a
+//! file-size limit, ends the run with an I/O error), 2 when the run finished but its pass
+//! criterion did not hold, 130 on Ctrl-C (SIGINT), SIGTERM or SIGHUP (the run stops at the
+//! next progress check and the MCAP file is finished properly). The three signals share one
+//! handler (the `ctrlc` crate with its `termination` feature), which cannot tell them apart,
+//! so the status is 130 for all three rather than 128 + the signal number.
 
 use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
@@ -124,7 +128,9 @@ fn main() -> ExitCode {
         } => {
             let interrupted = Arc::new(AtomicBool::new(false));
             let flag = interrupted.clone();
-            // If the handler cannot be installed the run still works; Ctrl-C then just kills it.
+            // One handler for SIGINT, SIGTERM and SIGHUP (ctrlc's `termination` feature): stop
+            // at the next progress check and finish the file. If it cannot be installed the run
+            // still works; the signals then just kill it.
             let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
             let target = match (&name, &setup) {
                 (Some(n), _) => Target::Scenario(n),
