@@ -159,6 +159,18 @@ def render(binary: Path) -> str:
                 f = run(binary, name, "--mode", "sampled", "--control-period", period, "--hold", hold)
                 cells.append(sci(f[key]))
         out.append(f"| `{name}` | " + " | ".join(cells) + " |")
+    long_zoh = run(binary, "panda-elastic-fl", "--duration", "200")
+    long_pred = run(binary, "panda-elastic-fl", "--duration", "200", "--hold", "predictive")
+    out += [
+        "",
+        f"**`panda-elastic-fl` over 200 s**: with the scenario's 1 kHz zero-order hold the tracking",
+        f"error grows exponentially (doubling in about 20 s; wrist joint 7 first) to",
+        f"{sci(long_zoh['max_tracking_error'], 2)} rad at 200 s — the sampled loop is slightly unstable at λ = 20,",
+        f"while continuous control, ZOH at 2 or 5 kHz, λ = 30, or the predictive hold stay bounded",
+        f"(predictive, 1 kHz, 200 s: {sci(long_pred['max_tracking_error'], 2)} rad;",
+        "`crates/flex-sim/setups/panda-elastic-fl-long.toml`). Measurements and the explanation:",
+        "`docs/panda-long-run.md`.",
+    ]
     out += [
         "",
         "### Regulation baselines beside the PD with cancellation",
