@@ -21,6 +21,23 @@ use crate::wrapped::{lock, step_work};
 /// A Python plant class: the struct around a Mutex'ed flex-sim plant and its common methods
 /// (`nv`, `motors`, `state_dim`, `input_dim`, `derivative`, `__repr__`); the constructor is
 /// given in `methods { ... }`.
+/// A plant of joints with M motors through transmissions (nonlinear M = 1, VSA M = 2):
+/// the model's size, the characteristics and motor parameters from Python, then `build`.
+fn transmission_plant<const M: usize, P>(
+    py: Python<'_>,
+    model: &Bound<'_, PyModel>,
+    [transmission, b]: [&Bound<'_, PyAny>; 2],
+    damping: [Option<&Bound<'_, PyAny>>; 2],
+    build: fn(&flex_dyn::Model, &flex_ctrl::TransmissionJoints<M>) -> flex_sim::Result<P>,
+) -> PyResult<(usize, P)> {
+    let m = model_of(model);
+    let n = m.nv();
+    let ts = per_joint_transmissions(transmission, "transmission", n)?;
+    let [b, dq, dth] = drive_params(b, damping, n, M)?;
+    let joints = flex_ctrl::TransmissionJoints::<M>::new(ts, &b, &dq, &dth).or_raise(py)?;
+    Ok((n, build(&m, &joints).or_raise(py)?))
+}
+
 macro_rules! plant_class {
     (
         $(#$doc:tt)* $py_ty:ident($name:literal, $plant:ty, motors = $motors:expr);
@@ -131,12 +148,13 @@ plant_class! {
             d_q: Option<&Bound<'_, PyAny>>,
             d_theta: Option<&Bound<'_, PyAny>>,
         ) -> PyResult<Self> {
-            let m = model_of(model);
-            let n = m.nv();
-            let ts = per_joint_transmissions(transmission, "transmission", n)?;
-            let [b, dq, dth] = drive_params(b, [d_q, d_theta], n, 1)?;
-            let joints = flex_ctrl::NonlinearJoints::new(ts, &b, &dq, &dth).or_raise(py)?;
-            let plant = NonlinearPlant::from_joints(&m, &joints).or_raise(py)?;
+            let (n, plant) = transmission_plant::<1, _>(
+                py,
+                model,
+                [transmission, b],
+                [d_q, d_theta],
+                NonlinearPlant::from_joints,
+            )?;
             Ok(Self::wrap(n, plant))
         }
     }
@@ -160,12 +178,13 @@ plant_class! {
             d_q: Option<&Bound<'_, PyAny>>,
             d_theta: Option<&Bound<'_, PyAny>>,
         ) -> PyResult<Self> {
-            let m = model_of(model);
-            let n = m.nv();
-            let ts = per_joint_transmissions(transmission, "transmission", n)?;
-            let [b, dq, dth] = drive_params(b, [d_q, d_theta], n, 2)?;
-            let joints = flex_ctrl::VsaJoints::new(ts, &b, &dq, &dth).or_raise(py)?;
-            let plant = AntagonisticPlant::from_joints(&m, &joints).or_raise(py)?;
+            let (n, plant) = transmission_plant::<2, _>(
+                py,
+                model,
+                [transmission, b],
+                [d_q, d_theta],
+                AntagonisticPlant::from_joints,
+            )?;
             Ok(Self::wrap(n, plant))
         }
     }
