@@ -7,7 +7,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::data::{Data, check_vec};
+use crate::data::{Data, check_out, check_vec};
 use crate::error::{DynError, Result};
 use crate::model::{JointKind, Model};
 use crate::spatial::{Force, Motion, Se3, Vec3, axis_rotation};
@@ -134,6 +134,7 @@ pub fn rnea<'d>(
     check_vec("v", v, nv)?;
     check_vec("a", a, nv)?;
     rnea_unchecked(model, data, q, v, Some(a), true)?;
+    check_out("tau (rnea result)", data.tau.as_slice())?;
     Ok(&data.tau)
 }
 
@@ -197,6 +198,7 @@ pub fn gravity<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d D
     data.check(model)?;
     check_vec("q", q, model.nv())?;
     gravity_unchecked(model, data, q)?;
+    check_out("g (gravity result)", data.g.as_slice())?;
     Ok(&data.g)
 }
 
@@ -236,6 +238,7 @@ pub fn nonlinear_effects<'d>(
     check_vec("v", v, nv)?;
     rnea_unchecked(model, data, q, v, None, true)?;
     data.nle.copy_from(&data.tau);
+    check_out("nle (nonlinear_effects result)", data.nle.as_slice())?;
     Ok(&data.nle)
 }
 
@@ -253,6 +256,7 @@ pub fn coriolis<'d>(
     check_vec("v", v, nv)?;
     rnea_unchecked(model, data, q, v, None, false)?;
     data.nle.copy_from(&data.tau);
+    check_out("c (coriolis result)", data.nle.as_slice())?;
     Ok(&data.nle)
 }
 
@@ -262,6 +266,7 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> Result<&'d DMat
     data.check(model)?;
     check_vec("q", q, model.nv())?;
     crba_unchecked(model, data, q)?;
+    check_out("mass matrix (crba result)", data.m.as_slice())?;
     Ok(&data.m)
 }
 
@@ -305,6 +310,7 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data, q: &[f64]) -> Resul
 pub fn cholesky<'d>(model: &Model, data: &'d mut Data) -> Result<&'d DMatrix<f64>> {
     data.check(model)?;
     cholesky_in_place(&data.m, &mut data.chol, "mass matrix")?;
+    check_out("Cholesky factor (cholesky result)", data.chol.as_slice())?;
     Ok(&data.chol)
 }
 
@@ -383,7 +389,8 @@ pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) -> Result<()> {
 pub fn mass_solve_in_place(model: &Model, data: &Data, b: &mut [f64]) -> Result<()> {
     data.check(model)?;
     check_vec("b", b, model.nv())?;
-    cholesky_solve_in_place(&data.chol, b)
+    cholesky_solve_in_place(&data.chol, b)?;
+    check_out("x (mass_solve_in_place result)", b)
 }
 
 /// Forward dynamics q̈ = M(q)⁻¹(τ − c(q, q̇) − g(q)) (for the simulator), via RNEA, CRBA and
@@ -407,6 +414,7 @@ pub fn forward_dynamics<'d>(
         *d = t - n;
     }
     cholesky_solve_in_place(&data.chol, data.ddq.as_mut_slice())?;
+    check_out("ddq (forward_dynamics result)", data.ddq.as_slice())?;
     Ok(&data.ddq)
 }
 
@@ -424,6 +432,17 @@ pub fn forward_kinematics<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> R
     }
     for (of, frame) in data.o_m_f.iter_mut().zip(&model.frames) {
         *of = at(&data.o_m_i, frame.parent_joint)?.compose(&frame.placement);
+    }
+    let finite = data.o_m_i.iter().chain(&data.o_m_f).all(|m| {
+        m.rotation
+            .iter()
+            .chain(m.translation.iter())
+            .all(|x| x.is_finite())
+    });
+    if !finite {
+        return Err(DynError::NonFinite {
+            what: "placements (forward_kinematics result)",
+        });
     }
     Ok(&data.o_m_f)
 }

@@ -69,6 +69,12 @@ pub struct Data {
 
 impl Data {
     /// Allocate every buffer for `model`.
+    ///
+    /// Infallible: a [`Model`] can only be built when its three dense `nv × nv` matrices
+    /// (`m`, `chol`, `dg_dq`) fit the limit of [`crate::MAX_MATRIX_BYTES`] (4 GiB each,
+    /// `nv ≤ `[`crate::MAX_NV`]), checked by [`crate::ModelBuilder::build`] and the URDF
+    /// loaders, so this never attempts an impossible allocation. The buffers are zeroed
+    /// allocations (cheap, pages touched on first use) — fast for nv in the thousands.
     pub fn new(model: &Model) -> Self {
         let nj = model.njoints();
         let nv = model.nv();
@@ -134,4 +140,15 @@ pub(crate) fn check_vec(what: &'static str, x: &[f64], n: usize) -> Result<()> {
         return Err(DynError::NonFinite { what });
     }
     Ok(())
+}
+
+/// Check that an algorithm's output is finite (one pass, no allocation): the algorithms
+/// never return NaN or ±inf, but [`DynError::NonFinite`] naming the output.
+#[inline]
+pub(crate) fn check_out(what: &'static str, x: &[f64]) -> Result<()> {
+    if x.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(DynError::NonFinite { what })
+    }
 }

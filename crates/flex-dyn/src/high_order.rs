@@ -30,7 +30,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::algorithms::{at, at_mut, project, root_acceleration, subspace, update_placements};
-use crate::data::{Data, check_vec};
+use crate::data::{Data, check_out, check_vec};
 use crate::error::Result;
 use crate::model::JointKind;
 use crate::model::Model;
@@ -123,6 +123,11 @@ pub fn rnea_derivatives_with<'d>(
         None
     };
     high_order_unchecked(model, data, q, [v, a, jerk], snap, options.gravity)?;
+    check_out("tau (rnea_derivatives result)", data.tau.as_slice())?;
+    check_out("dtau (rnea_derivatives result)", data.dtau.as_slice())?;
+    if snap.is_some() {
+        check_out("ddtau (rnea_derivatives result)", data.ddtau.as_slice())?;
+    }
     let d: &'d Data = data;
     Ok(TorqueDerivatives {
         tau: &d.tau,
@@ -431,6 +436,9 @@ pub fn gravity_derivatives<'d>(
     check_vec("a", a, nv)?;
     update_placements(model, data, q);
     gravity_chain::<3>(model, data, v, Some(a))?;
+    check_out("g (gravity_derivatives result)", data.g.as_slice())?;
+    check_out("dg (gravity_derivatives result)", data.dg.as_slice())?;
+    check_out("ddg (gravity_derivatives result)", data.ddg.as_slice())?;
     let d: &'d Data = data;
     Ok((&d.g, &d.dg, &d.ddg))
 }
@@ -534,5 +542,6 @@ pub fn gravity_jacobian<'d>(
     }
     data.unit = unit;
     result?;
+    check_out("dg_dq (gravity_jacobian result)", data.dg_dq.as_slice())?;
     Ok(&data.dg_dq)
 }

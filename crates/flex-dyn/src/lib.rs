@@ -11,7 +11,11 @@
 //! - [`gravity_derivatives`] (g, ġ, g̈) and [`gravity_jacobian`] ∂g/∂q.
 //!
 //! After `Data::new`, no algorithm allocates, locks, does I/O or panics; every input is
-//! checked for size ([`DynError::DimensionMismatch`]) and finiteness ([`DynError::NonFinite`]).
+//! checked for size ([`DynError::DimensionMismatch`]) and finiteness ([`DynError::NonFinite`]),
+//! and every output is checked for finiteness: an algorithm returns
+//! [`DynError::NonFinite`] naming its output rather than NaN or ±inf. Models are limited to
+//! [`MAX_NV`] coordinates (so that [`Data::new`] never fails to allocate) and to parameters
+//! of magnitude at most [`MAX_PARAMETER`] (see [`Model`]).
 //!
 //! ```
 //! use flex_dyn::{samples, Data, rnea, gravity};
@@ -43,5 +47,8 @@ pub use high_order::{
     HighOrderOptions, TorqueDerivatives, gravity_derivatives, gravity_jacobian, rnea_derivatives,
     rnea_derivatives_with, rnea_first_derivative,
 };
-pub use model::{DEFAULT_GRAVITY, Frame, JointKind, JointLimits, Model, ModelBuilder};
+pub use model::{
+    DEFAULT_GRAVITY, Frame, JointKind, JointLimits, MAX_MATRIX_BYTES, MAX_NV, MAX_PARAMETER, Model,
+    ModelBuilder,
+};
 pub use spatial::{Force, Inertia, Motion, Se3};

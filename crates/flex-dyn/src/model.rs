@@ -103,6 +103,21 @@ pub struct Frame {
 /// limits and gravity. Build it from URDF ([`Model::from_urdf_file`],
 /// [`Model::from_urdf_str`]), with a [`ModelBuilder`], or take a sample from
 /// [`crate::samples`].
+///
+/// # Size and parameter limits
+///
+/// A [`Data`](crate::Data) workspace holds dense `nv × nv` matrices (the mass matrix, its
+/// Cholesky factor and the gravity Jacobian), and [`Data::new`](crate::Data::new) is
+/// infallible. So that it can never fail to allocate, a model cannot be built (by
+/// [`ModelBuilder::build`] or the URDF loaders) when one such matrix would need more than
+/// [`MAX_MATRIX_BYTES`] (4 GiB), i.e. when `nv > `[`MAX_NV`]` = 23 170`: that is a
+/// [`DynError::InvalidModel`] naming nv and the bytes needed.
+///
+/// Body masses, centres of mass and rotational inertias, and joint placements, must be finite
+/// and of magnitude at most [`MAX_PARAMETER`] (1e100), so that the algorithms' products of
+/// parameters and (finite) states do not overflow on any physically meaningful input; the
+/// algorithms further check their outputs and return [`DynError::NonFinite`] instead of ever
+/// returning NaN or ±inf.
 #[derive(Debug, Clone)]
 pub struct Model {
     pub(crate) name: String,
@@ -144,6 +159,34 @@ impl PartialEq for Model {
 }
 
 static NEXT_KINEMATICS_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+
+/// The largest size, in bytes, of one dense `nv × nv` matrix of `f64` a model may need in
+/// its [`Data`](crate::Data) workspace (4 GiB); see the [`Model`] docs and [`MAX_NV`].
+pub const MAX_MATRIX_BYTES: u64 = 4 << 30;
+
+/// The largest number of velocity coordinates a model may have: the largest `nv` with
+/// `nv² · 8 ≤ `[`MAX_MATRIX_BYTES`] (23 170).
+pub const MAX_NV: usize = 23_170;
+
+/// The largest magnitude of a body's mass \[kg\], centre-of-mass coordinate \[m\] or
+/// rotational-inertia entry \[kg·m²\], and of a joint placement's translation \[m\], that a
+/// model accepts (1e100): larger values are rejected when the model is built.
+pub const MAX_PARAMETER: f64 = 1e100;
+
+/// Check that a model with `nv` coordinates fits the limit of [`MAX_MATRIX_BYTES`].
+pub(crate) fn check_size(nv: usize) -> Result<()> {
+    let bytes = (nv as u128) * (nv as u128) * 8;
+    if bytes > u128::from(MAX_MATRIX_BYTES) {
+        return Err(DynError::InvalidModel {
+            what: format!("size (nv = {nv})"),
+            reason: format!(
+                "an nv × nv matrix of the workspace needs {bytes} bytes, more than the limit of \
+                 {MAX_MATRIX_BYTES} bytes (nv <= {MAX_NV})"
+            ),
+        });
+    }
+    Ok(())
+}
 
 /// The default gravity, (0, 0, −9.81) m/s².
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
@@ -263,6 +306,16 @@ impl Model {
             .iter()
             .chain(inertia_com.iter().flatten())
             .all(|v| v.is_finite());
+        let huge = com
+            .iter()
+            .chain(inertia_com.iter().flatten())
+            .any(|v| v.abs() > MAX_PARAMETER);
+        if mass > MAX_PARAMETER || huge {
+            return Err(invalid(format!(
+                "at `{frame}`: the mass, centre of mass and inertia must not exceed \
+                 {MAX_PARAMETER:e} in magnitude (mass {mass:e})"
+            )));
+        }
         if !(mass.is_finite() && mass >= 0.0 && finite) {
             return Err(invalid(format!(
                 "at `{frame}`: the mass must be finite and >= 0 and the centre of mass and \
@@ -307,6 +360,16 @@ pub(crate) fn validate_inertia(link: &str, inertia: &Inertia) -> Result<()> {
     {
         return Err(bad("non-finite value".into()));
     }
+    let largest = inertia
+        .com
+        .iter()
+        .chain(inertia.inertia_com.iter())
+        .fold(inertia.mass.abs(), |m, x| m.max(x.abs()));
+    if largest > MAX_PARAMETER {
+        return Err(bad(format!(
+            "value {largest:e} exceeds the limit of {MAX_PARAMETER:e} on masses and inertias"
+        )));
+    }
     if inertia.mass < 0.0 {
         return Err(bad(format!("negative mass {}", inertia.mass)));
     }
@@ -341,6 +404,8 @@ pub(crate) fn validate_inertia(link: &str, inertia: &Inertia) -> Result<()> {
 #[derive(Debug, Clone)]
 pub struct ModelBuilder {
     model: Model,
+    /// The joint names already used (for the duplicate check in O(log n)).
+    names: std::collections::BTreeSet<String>,
 }
 
 impl ModelBuilder {
@@ -359,6 +424,7 @@ impl ModelBuilder {
                 frames: Vec::new(),
                 kinematics_id: 0,
             },
+            names: std::collections::BTreeSet::from(["universe".to_string()]),
         }
     }
 
@@ -401,7 +467,7 @@ impl ModelBuilder {
                 reason: format!("joint index {parent} does not exist (have {index})"),
             });
         }
-        if self.model.names.iter().any(|n| n == name) {
+        if self.names.contains(name) {
             return Err(DynError::InvalidModel {
                 what: format!("joint `{name}`"),
                 reason: "duplicate joint name".into(),
@@ -415,6 +481,13 @@ impl ModelBuilder {
                 reason: "non-finite value".into(),
             });
         }
+        let far = placement.translation.amax();
+        if far > MAX_PARAMETER {
+            return Err(DynError::InvalidModel {
+                what: format!("placement of joint `{name}`"),
+                reason: format!("translation {far:e} exceeds the limit of {MAX_PARAMETER:e}"),
+            });
+        }
         let axis = kind.axis();
         if (axis.norm() - 1.0).abs() > 1e-9 {
             return Err(DynError::InvalidModel {
@@ -423,6 +496,7 @@ impl ModelBuilder {
             });
         }
         validate_inertia(name, &inertia)?;
+        self.names.insert(name.to_string());
         self.model.parents.push(parent);
         self.model.placements.push(placement);
         self.model.kinds.push(kind);
@@ -453,7 +527,21 @@ impl ModelBuilder {
     pub fn add_inertia(&mut self, joint: usize, inertia: &Inertia) -> Result<()> {
         match self.model.inertias.get_mut(joint) {
             Some(i) => {
-                *i = i.add(inertia);
+                let sum = i.add(inertia);
+                let bad = std::iter::once(&sum.mass)
+                    .chain(sum.com.iter())
+                    .chain(sum.inertia_com.iter())
+                    .any(|x| !x.is_finite() || x.abs() > MAX_PARAMETER);
+                if bad {
+                    return Err(DynError::InvalidModel {
+                        what: format!("inertia added to joint {joint}"),
+                        reason: format!(
+                            "the body's inertia would not be finite or would exceed the limit \
+                             of {MAX_PARAMETER:e}"
+                        ),
+                    });
+                }
+                *i = sum;
                 Ok(())
             }
             None => Err(DynError::InvalidModel {
@@ -470,7 +558,13 @@ impl ModelBuilder {
     }
 
     /// Finish the model.
+    ///
+    /// # Errors
+    /// [`DynError::InvalidModel`] when the model's workspace would not fit the size limit
+    /// ([`MAX_NV`], see the [`Model`] docs), so that [`Data::new`](crate::Data::new) of
+    /// a built model never fails to allocate.
     pub fn build(self) -> Result<Model> {
+        check_size(self.model.nv())?;
         Ok(self.finish())
     }
 
@@ -491,6 +585,7 @@ impl ModelBuilder {
         self.model.kinds.push(kind);
         self.model.inertias.push(inertia);
         self.model.names.push(name.to_string());
+        self.names.insert(name.to_string());
         self.model.limits.push(JointLimits::default());
         self.model.parents.len() - 1
     }
