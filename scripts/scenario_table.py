@@ -6,7 +6,7 @@ binary, parses the `key=value` figures of each one-line summary and rewrites the
 between `<!-- scenarios-table:begin -->` and `<!-- scenarios-table:end -->` in README.md.
 
     cargo build --release --bin flex-sim
-    python3 scripts/scenario_table.py --readme README.md        # about 2 minutes
+    python3 scripts/scenario_table.py --readme README.md        # about 10 minutes
 
 Nothing in the table is typed by hand: every figure is the output of a run made by this
 script on the current code.
@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import re
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 import sys
 from pathlib import Path
 
@@ -25,27 +26,45 @@ BEGIN = "<!-- scenarios-table:begin -->"
 END = "<!-- scenarios-table:end -->"
 
 
-def run(binary: Path, name: str, *args: str) -> dict[str, float | str]:
+def run(binary: Path, name: str, *args: str) -> dict[str, float | str | bool]:
     """Run one scenario; return its figures (the check figure included) and the text."""
     proc = subprocess.run(
         [str(binary), "run", name, *args], capture_output=True, text=True, check=False
     )
     line = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else ""
+    if proc.returncode == 1 and "--duration" in args:
+        # A long run that stopped with an error (e.g. a diverging sampled loop).
+        return {"text": proc.stderr.strip(), "passed": False, "stopped": True,
+                "check": "", "check_value": float("nan")}
     if proc.returncode not in (0, 2) or not line.startswith(f"{name}:"):
         sys.exit(f"flex-sim run {name} {' '.join(args)} failed: {proc.stderr.strip() or line}")
-    figures: dict[str, float | str] = {"text": line, "passed": "FAIL" not in line}
-    for key, value in re.findall(r"(\w+)=([-+0-9.eE]+|inf|NaN)", line):
+    figures: dict[str, float | str | bool] = {"text": line, "passed": "FAIL" not in line,
+                                              "stopped": False}
+    found = re.findall(r"(\w+)=([-+0-9.eE]+|inf|NaN)", line)
+    for key, value in found:
         figures[key] = float(value)
+    figures["check"], figures["check_value"] = found[0][0], float(found[0][1])
+    t_end = re.search(r" t=([0-9.]+)s", line)
+    if t_end:
+        figures["t_end"] = float(t_end.group(1))
     return figures
 
 
-def sci(x: float | str, digits: int = 1) -> str:
+def cell(f: dict[str, float | str | bool]) -> str:
+    """A sampled-table cell: the check figure, ✗ if the criterion failed."""
+    if f["stopped"]:
+        return "stopped"
+    mark = "" if f["passed"] or "(" not in str(f["text"]) else " ✗"
+    return sci(f["check_value"]) + mark
+
+
+def sci(x: float | str | bool, digits: int = 1) -> str:
     """1.2e-14 style."""
     assert isinstance(x, float)
     return f"{x:.{digits}e}".replace("e-0", "e-").replace("e+0", "e")
 
 
-def fixed(x: float | str, digits: int) -> str:
+def fixed(x: float | str | bool, digits: int) -> str:
     assert isinstance(x, float)
     return f"{x:.{digits}f}"
 
@@ -61,6 +80,7 @@ def render(binary: Path) -> str:
     panda_20 = run(binary, "panda-elastic-fl", "--duration", "20")
     panda_5k = run(binary, "panda-elastic-fl", "--control-period", "2e-4")
     panda_cont = run(binary, "panda-elastic-fl", "--mode", "continuous")
+    panda_zoh = run(binary, "panda-elastic-fl", "--hold", "zoh")
 
     def pd(name: str) -> str:
         f = r[name]
@@ -88,7 +108,7 @@ def render(binary: Path) -> str:
          two("antagonistic-cancel-one-motor", "max_link_error", "max_output_error", "") + " rad", "< 1e-6"),
         ("`antagonistic-cancel-natural` α = (−1, 1)", "same",
          two("antagonistic-cancel-natural", "max_link_error", "max_output_error", "") + " rad", "< 1e-6"),
-        ("`panda-elastic-fl` (7-DoF Panda, 1 kHz sampled FL)", "max \\|q − q_d\\| after 0.5 s",
+        ("`panda-elastic-fl` (7-DoF Panda, 1 kHz sampled FL, predictive hold)", "max \\|q − q_d\\| after 0.5 s",
          f"{sci(r['panda-elastic-fl']['max_tracking_error'])} rad", "< 1e-2 rad"),
         ("`vsa-fl` (two-link variable-stiffness arm, both stiffness models)",
          "max \\|q − q_d\\|, \\|k − k_d\\| over the last second",
@@ -123,53 +143,58 @@ def render(binary: Path) -> str:
         "  t ≈ 3.3 s and (40) has no solution from then on (`flex-sim` stops with \"antagonistic matrix",
         "  A is singular\"). `vsa2-cancel` uses ±0.3 as specified.",
         "- `panda-elastic-fl`: K = 5000 N·m/rad, B = 0.5 kg·m² per joint, no damping; the controller is",
-        "  sampled at 1 kHz with zero-order hold over 10 RK4 steps, so exact linearization only holds",
-        f"  approximately: {sci(r['panda-elastic-fl']['max_tracking_error'])} rad after 5 s "
+        "  sampled at 1 kHz and held over 10 RK4 steps with the predictive hold (below), so exact",
+        f"  linearization only holds approximately: {sci(r['panda-elastic-fl']['max_tracking_error'])} rad after 5 s "
         f"({sci(panda_20['max_tracking_error'])} after 20 s; {sci(panda_5k['max_tracking_error'])} at 5 kHz; "
-        f"{sci(panda_cont['max_tracking_error'])} in",
+        f"{sci(panda_zoh['max_tracking_error'])} with a zero-order hold; {sci(panda_cont['max_tracking_error'])} in",
         "  continuous mode).",
     ]
-    # Sampled control: zero-order vs predictive hold at 1 kHz and 5 kHz.
-    sampled = [
-        ("elastic-cancel", "max_link_error"),
-        ("cubic-cancel", "max_link_error"),
-        ("antagonistic-cancel", "max_link_error"),
-        ("elastic-fl", "max_error_last_second"),
-        ("panda-elastic-fl", "max_tracking_error"),
-        ("vsa-fl", "max_error_last_second"),
-    ]
+    # Sampled control: every scenario at 10x its duration, zero-order vs predictive hold at
+    # 1 kHz and 5 kHz beside continuous control (the runs go two at a time: about 7 minutes).
+    names = list(r)
+    jobs: list[tuple[str, tuple[str, ...]]] = []
+    for name in names:
+        ten = str(10.0 * float(r[name]["t_end"]))
+        jobs.append((name, ("--duration", ten, "--mode", "continuous")))
+        for hold in ("zoh", "predictive"):
+            for period in ("1e-3", "2e-4"):
+                jobs.append((name, ("--duration", ten, "--mode", "sampled",
+                                    "--control-period", period, "--hold", hold)))
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(lambda job: run(binary, job[0], *job[1]), jobs))
     out += [
         "",
-        "### Sampled control: zero-order and predictive hold",
+        "### Sampled control: zero-order and predictive hold, ten times the scenario length",
         "",
         "A law held over a control period T (zero-order hold, ZOH) loses its exactness at first",
         "order in T. The predictive hold (`--hold predictive`, `hold=\"predictive\"`, `run.hold`)",
         "evaluates the law at the state predicted half a period ahead by the controller's own",
         "model and holds that: second order in T, for one prediction over T/2 per period (about",
         "50 % more plant evaluations); with a wrong model the evaluation point moves by O(T × the",
-        "model error). The check figures of the table above, default durations:",
+        "model error). Every scenario's check figure (the first figure of its summary, the one of",
+        "the table above) after **ten times** its duration, dt = 1e-4 s; ✗ marks a run that misses",
+        "the scenario's criterion, `stopped` one that ended with an error:",
         "",
-        "| scenario | continuous | ZOH 1 kHz | ZOH 5 kHz | predictive 1 kHz | predictive 5 kHz |",
-        "| --- | ---: | ---: | ---: | ---: | ---: |",
+        "| scenario (10× duration) | figure | continuous | ZOH 1 kHz | ZOH 5 kHz | predictive 1 kHz | predictive 5 kHz |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: |",
     ]
-    for name, key in sampled:
-        cells = [sci(run(binary, name, "--mode", "continuous")[key])]
-        for hold in ("zoh", "predictive"):
-            for period in ("1e-3", "2e-4"):
-                f = run(binary, name, "--mode", "sampled", "--control-period", period, "--hold", hold)
-                cells.append(sci(f[key]))
-        out.append(f"| `{name}` | " + " | ".join(cells) + " |")
-    long_zoh = run(binary, "panda-elastic-fl", "--duration", "200")
-    long_pred = run(binary, "panda-elastic-fl", "--duration", "200", "--hold", "predictive")
+    for i, name in enumerate(names):
+        row = results[5 * i: 5 * i + 5]
+        key = str(row[0]["check"])
+        ten = 10.0 * float(r[name]["t_end"])
+        cells = [cell(f) for f in row]
+        out.append(f"| `{name}` ({ten:g} s) | {key} | " + " | ".join(cells) + " |")
+    long_zoh = run(binary, "panda-elastic-fl", "--duration", "200", "--hold", "zoh")
+    long_pred = run(binary, "panda-elastic-fl", "--duration", "200")
     out += [
         "",
-        f"**`panda-elastic-fl` over 200 s**: with the scenario's 1 kHz zero-order hold the tracking",
-        f"error grows exponentially (doubling in about 20 s; wrist joint 7 first) to",
-        f"{sci(long_zoh['max_tracking_error'], 2)} rad at 200 s — the sampled loop is slightly unstable at λ = 20,",
-        f"while continuous control, ZOH at 2 or 5 kHz, λ = 30, or the predictive hold stay bounded",
-        f"(predictive, 1 kHz, 200 s: {sci(long_pred['max_tracking_error'], 2)} rad;",
-        "`crates/flex-sim/setups/panda-elastic-fl-long.toml`). Measurements and the explanation:",
-        "`docs/panda-long-run.md`.",
+        "**`panda-elastic-fl` runs with the predictive hold.** With a 1 kHz zero-order hold its",
+        "tracking error grows exponentially (doubling in about 20 s; wrist joint 7 first) to",
+        f"{sci(long_zoh['check_value'], 2)} rad at 200 s — the sampled loop is slightly unstable at λ = 20,",
+        "while continuous control, ZOH at 2 or 5 kHz, λ = 30, or the predictive hold stay bounded;",
+        f"with the predictive hold (the scenario's default) the 200 s figure is {sci(long_pred['check_value'], 2)} rad,",
+        "the same as at 5 s (`./scripts/test` runs the 200 s case). Measurements and the",
+        "explanation: `docs/panda-long-run.md`.",
     ]
     out += [
         "",

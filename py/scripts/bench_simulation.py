@@ -1,6 +1,6 @@
 """Time a closed-loop run from Python against the same run from Rust (the flex-sim binary).
 
-Panda arm of `panda-elastic-fl` (feedback linearization, 1 kHz sampled, 5 s = 50,000 RK4
+Panda arm of `panda-elastic-fl` (feedback linearization, 1 kHz sampled, predictive hold, 5 s = 50,000 RK4
 steps): `fj.run_setup` of the scenario's setup file, `fj.Simulation` with the Rust FL object,
 and `fj.Simulation` with a Python callable that calls the same FL object (the per-period
 overhead of a Python controller). The Rust figure is the wall time of
@@ -49,7 +49,7 @@ def main() -> None:
 
     def rust_object() -> None:
         law = fj.FeedbackLinearization(model, drives, lam=20.0)
-        fj.Simulation(model, drives, law, reference=ref, x0=x0, mode="sampled", control_period=1e-3).run(5.0)
+        fj.Simulation(model, drives, law, reference=ref, x0=x0, mode="sampled", control_period=1e-3, hold="predictive").run(5.0)
 
     def python_callable() -> None:
         law = fj.FeedbackLinearization(model, drives, lam=20.0)
@@ -57,7 +57,7 @@ def main() -> None:
         def f(t: float, q: np.ndarray, th: np.ndarray, dq: np.ndarray, dth: np.ndarray) -> np.ndarray:
             return law.compute(q, th, dq, dth, ref.sample(t))
 
-        fj.Simulation(model, drives, f, reference=ref, x0=x0, mode="sampled", control_period=1e-3).run(5.0)
+        fj.Simulation(model, drives, f, reference=ref, x0=x0, mode="sampled", control_period=1e-3, hold="predictive").run(5.0)
 
     obj = median_time(rust_object)
     call = median_time(python_callable)

@@ -114,7 +114,7 @@ fn control_mode(
     }
 }
 
-/// `hold` → the hold of the sampled mode, as `flex-sim run --hold` (None: the zero-order hold).
+/// `hold` → the hold of the sampled mode, as `flex-sim run --hold` (None: the scenario's default hold — zero-order for all but `panda-elastic-fl`, predictive).
 fn hold_option(hold: Option<&str>) -> PyResult<Option<Hold>> {
     match hold {
         None => Ok(None),

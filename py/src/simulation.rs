@@ -124,7 +124,11 @@ fn control_mode(mode: &str, control_period: Option<f64>) -> PyResult<ControlMode
 /// `reference` (an `fj.Reference`, given to tracking laws and used for the tracking error),
 /// an initial state `x0 = (q, theta, dq, dtheta)` (default: at rest at the gravity
 /// equilibrium of the reference's start, or of q = 0), an optional link-side `disturbance`
-/// torque (an `fj.Reference`, its value is used).
+/// torque (an `fj.Reference`, its value is used). In `mode="sampled"` the controller is
+/// evaluated every `control_period` s and its output held: `hold="zoh"` holds
+/// k(t_k, x_k); `hold="predictive"` holds k(t_k + T/2, x̂(t_k + T/2)), the state predicted
+/// half a period ahead with the model and drives given here (the disturbance is not
+/// predicted) — second order in the period instead of first.
 #[pyclass(module = "flexjoint", name = "Simulation")]
 pub struct PySimulation {
     experiment: Mutex<Experiment>,
@@ -158,7 +162,7 @@ impl PySimulation {
 #[pymethods]
 impl PySimulation {
     #[new]
-    #[pyo3(signature = (model, drives, controller, reference = None, x0 = None, dt = 1e-4, mode = "continuous", control_period = None, disturbance = None))]
+    #[pyo3(signature = (model, drives, controller, reference = None, x0 = None, dt = 1e-4, mode = "continuous", control_period = None, disturbance = None, hold = "zoh"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -171,6 +175,7 @@ impl PySimulation {
         mode: &str,
         control_period: Option<f64>,
         disturbance: Option<&Bound<'_, PyReference>>,
+        hold: &str,
     ) -> PyResult<Self> {
         let model = (**model.get().model()).clone();
         let n = model.nv();
@@ -187,6 +192,22 @@ impl PySimulation {
             )));
         }
         let mut plant = ElasticPlant::new(&model, &drives).or_raise(py)?;
+        // The predictive hold's predictor: the controller's model of the plant (model and
+        // drives, without the disturbance, which a controller does not know).
+        let predictor = match (hold, mode) {
+            ("zoh", _) => None,
+            ("predictive", ControlMode::Sampled { .. }) => Some(plant.clone()),
+            ("predictive", ControlMode::Continuous) => {
+                return Err(PyValueError::new_err(
+                    "hold='predictive' applies to mode='sampled' only",
+                ));
+            }
+            (other, _) => {
+                return Err(PyValueError::new_err(format!(
+                    "hold: expected 'zoh' or 'predictive', got {other:?}"
+                )));
+            }
+        };
         if let Some(d) = disturbance {
             plant = plant
                 .with_disturbance(d.get().trajectory().clone())
@@ -245,6 +266,10 @@ impl PySimulation {
         };
         let plant: Box<dyn Plant + Send> = Box::new(plant);
         let sim = flex_sim::Sim::new(plant, ctrl, &x0, dt, mode).or_raise(py)?;
+        let sim = match predictor {
+            Some(p) => sim.with_predictive_hold(p).or_raise(py)?,
+            None => sim,
+        };
         let sim = match &reference {
             Some(r) => sim.with_reference(Box::new(flex_sim::TrajectoryLog::new(r.clone()))),
             None => sim,

@@ -4,11 +4,13 @@
 //! computes its check figure.
 //!
 //! Defaults: continuous control (controller evaluated at every RK4 stage) with dt = 1e-4 s,
-//! except `panda-elastic-fl` (sampled at 1 kHz); records logged every 1 ms of simulated time.
-//! In sampled mode the controllers' outputs are held with a zero-order hold, or with
-//! [`RunOptions::hold`] = [`Hold::Predictive`] at the midpoint state predicted by a copy of
-//! the simulated plant (the scenarios' controllers know the exact model); in the twin
-//! scenarios both the robot and its gravity-free twin are held that way.
+//! except `panda-elastic-fl` (sampled at 1 kHz with the predictive hold: with a zero-order
+//! hold its 1 kHz loop is slowly unstable, docs/panda-long-run.md); records logged every 1 ms
+//! of simulated time. In sampled mode the controllers' outputs are held with a zero-order
+//! hold (the default of every other scenario), or with [`RunOptions::hold`] =
+//! [`Hold::Predictive`] at the midpoint state predicted by a copy of the simulated plant (the
+//! scenarios' controllers know the exact model); in the twin scenarios both the robot and its
+//! gravity-free twin are held that way.
 
 use std::f64::consts::PI;
 
@@ -39,6 +41,9 @@ pub struct ScenarioInfo {
     pub dt: f64,
     /// Default control period for sampled mode, if the scenario is sampled by default \[s\].
     pub control_period: Option<f64>,
+    /// Default hold of the sampled mode (used when the scenario runs sampled and no hold is
+    /// given).
+    pub hold: Hold,
 }
 
 const fn info(name: &'static str, description: &'static str, duration: f64) -> ScenarioInfo {
@@ -48,6 +53,7 @@ const fn info(name: &'static str, description: &'static str, duration: f64) -> S
         duration,
         dt: 1e-4,
         control_period: None,
+        hold: Hold::ZeroOrder,
     }
 }
 
@@ -125,10 +131,13 @@ pub const SCENARIOS: &[ScenarioInfo] = &[
     ),
     ScenarioInfo {
         name: "panda-elastic-fl",
-        description: "Panda arm (7 joints, K = 5000, B = 0.5): feedback linearization sampled at 1 kHz",
+        description: "Panda arm (7 joints, K = 5000, B = 0.5): feedback linearization sampled at 1 kHz, predictive hold",
         duration: 5.0,
         dt: 1e-4,
         control_period: Some(1e-3),
+        // With a zero-order hold the 1 kHz loop is slowly unstable at λ = 20 (the error
+        // doubles every ~20 s; docs/panda-long-run.md); the predictive hold keeps it bounded.
+        hold: Hold::Predictive,
     },
     info(
         "vsa-fl",
@@ -287,7 +296,13 @@ impl Config {
             Some(period) => ControlMode::Sampled { period },
             None => ControlMode::Continuous,
         });
-        let hold = o.hold.unwrap_or_default();
+        // The scenario's default hold applies to its sampled runs; a continuous run holds
+        // nothing (an explicit predictive hold there is an error).
+        let hold = match (o.hold, mode) {
+            (Some(h), _) => h,
+            (None, ControlMode::Sampled { .. }) => info.hold,
+            (None, ControlMode::Continuous) => Hold::ZeroOrder,
+        };
         if hold == Hold::Predictive && matches!(mode, ControlMode::Continuous) {
             return Err(SimError::invalid_option(
                 "hold",
@@ -760,8 +775,8 @@ fn panda_elastic_fl(cfg: &Config, sink: &mut dyn Sink, progress: Progress<'_>) -
         scenario: cfg.name.to_string(),
         check: "max_tracking_error",
         value: after,
-        // Sampled at 1 kHz with zero-order hold the exact linearization is only approximate
-        // (README: the sampled-data figures).
+        // Sampled at 1 kHz the exact linearization is only approximate (README: the
+        // sampled-data figures).
         criterion: Some(("max_tracking_error after 0.5 s < 1e-2 rad", after < 1e-2)),
         figures: vec![(
             "initial_error",

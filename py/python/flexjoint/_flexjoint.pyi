@@ -1504,7 +1504,8 @@ def simulate(
     ``"sampled"`` (controller evaluated every ``control_period`` s and its output held;
     giving only ``control_period`` selects it), ``log_period`` [s] of the records (default
     1e-3). ``hold`` chooses how the sampled mode holds the output over a period T:
-    ``"zoh"`` (the default, None) holds k(t_k, x_k), first order in T; ``"predictive"``
+    ``"zoh"`` (None: the scenario's default, zoh for all but ``panda-elastic-fl``, whose
+    1 kHz loop is slowly unstable with zoh) holds k(t_k, x_k), first order in T; ``"predictive"``
     holds k(t_k + T/2, x^(t_k + T/2)), the state predicted half a period ahead by a copy of
     the simulated plant (the scenarios' controllers know the exact model) — second order in
     T for one prediction over T/2 per period; it needs the sampled mode (else
@@ -1560,7 +1561,11 @@ class Simulation:
     an optional ``reference`` (given to tracking laws and used for the tracking error), an
     initial state ``x0 = (q, theta, dq, dtheta)`` (default: at rest at the gravity
     equilibrium of the reference's start, or of q = 0), an optional link-side
-    ``disturbance`` torque (a ``Reference``; its value is used)."""
+    ``disturbance`` torque (a ``Reference``; its value is used). In ``mode="sampled"`` the
+    controller is evaluated every ``control_period`` s and its output held: ``hold="zoh"``
+    holds k(t_k, x_k); ``hold="predictive"`` holds k(t_k + T/2, x^(t_k + T/2)), the state
+    predicted half a period ahead with the model and drives given here (the disturbance is
+    not predicted) — second order in the period instead of first."""
 
     def __new__(
         cls,
@@ -1573,6 +1578,7 @@ class Simulation:
         mode: str = "continuous",
         control_period: float | None = None,
         disturbance: Reference | None = None,
+        hold: str = "zoh",
     ) -> Simulation: ...
     def run(self, duration: float, mcap: str | PathLike[str] | None = None) -> _Result:
         """Runs for ``duration`` seconds from the current state; returns the same dict as

@@ -8,7 +8,8 @@
 //! ```
 //!
 //! `--hold` chooses how sampled control holds the controller's output over a control period:
-//! `zoh` (default) holds k(tₖ, xₖ), first order in the period T; `predictive` holds
+//! `zoh` (the default of every scenario but `panda-elastic-fl`, whose default is `predictive`,
+//! and of setups without `run.hold`) holds k(tₖ, xₖ), first order in the period T; `predictive` holds
 //! k(tₖ + T/2, x̂(tₖ + T/2)), x̂ predicted over T/2 by the controller's model (for the
 //! scenarios, whose controllers know the exact model, a copy of the simulated plant), second
 //! order in T for one prediction per period (see `flex_sim::Hold`). `--hold predictive` needs
@@ -74,7 +75,8 @@ enum Command {
         /// Control period [s] of the sampled mode (default: the scenario's, or 1e-3).
         #[arg(long, value_name = "S")]
         control_period: Option<f64>,
-        /// How sampled control holds the controller's output over a period (default zoh).
+        /// How sampled control holds the controller's output over a period (default: the
+        /// scenario's or setup's, zoh for all but panda-elastic-fl).
         /// `predictive` needs the sampled mode.
         #[arg(long, value_enum)]
         hold: Option<HoldArg>,
