@@ -184,6 +184,36 @@ def render(binary: Path) -> str:
         ten = 10.0 * float(r[name]["t_end"])
         cells = [cell(f) for f in row]
         out.append(f"| `{name}` ({ten:g} s) | {key} | " + " | ".join(cells) + " |")
+    by_name = {name: results[5 * i: 5 * i + 5] for i, name in enumerate(names)}
+    short = run(binary, "elastic-cancel", "--mode", "sampled", "--control-period", "1e-3")
+    short_p = run(binary, "elastic-cancel", "--mode", "sampled", "--control-period", "1e-3",
+                  "--hold", "predictive")
+    ec = by_name["elastic-cancel"]
+
+    def ratio(name: str, a: int, b: int) -> str:
+        return f"{float(by_name[name][a]['check_value']) / float(by_name[name][b]['check_value']):.1f}"
+
+    out += [
+        "",
+        "Reading the table. The ✗ marks are against the papers' exactness criteria (1e-6 rad, met",
+        "in continuous mode); what matters for a digital implementation is the size and the growth:",
+        "- The cancellation laws ((13), (26), (40), (19–21)) correct nothing of what they leave",
+        "  behind, so the sampling error accumulates over time: `elastic-cancel` with ZOH at 1 kHz",
+        f"  has {sci(short['check_value'])} rad after its 10 s and {sci(ec[1]['check_value'])} after 100 s; "
+        f"with the predictive hold {sci(short_p['check_value'])} and {sci(ec[3]['check_value'])}.",
+        "- ZOH is first order in T, the predictive hold second order: from 1 to 5 kHz the figure",
+        f"  falls {ratio('elastic-cancel', 1, 2)}× with ZOH and {ratio('elastic-cancel', 3, 4)}× predictive on `elastic-cancel`, "
+        f"{ratio('antagonistic-cancel', 1, 2)}× and {ratio('antagonistic-cancel', 3, 4)}× on `antagonistic-cancel`, "
+        f"{ratio('vsa-fl', 1, 2)}× and {ratio('vsa-fl', 3, 4)}× on `vsa-fl`",
+        "  (5× and 25× are the first- and second-order rates).",
+        "- With feedback on the error (PD with cancellation, FL) the ZOH figure at 1 kHz after the",
+        "  scenario's own duration and after ten times it: "
+        + ", ".join(f"`{k}` {sci(run(binary, k, '--mode', 'sampled', '--control-period', '1e-3', '--hold', 'zoh')['check_value'])}"
+                    f" → {sci(by_name[k][1]['check_value'])}" for k in ("elastic-pd", "elastic-fl", "vsa-fl", "panda-elastic-fl"))
+        + "; only `panda-elastic-fl` grows exponentially (below).",
+        "- The three classical regulation baselines do not regulate in any mode (K below the gravity",
+        "  gradient, the last table).",
+    ]
     long_zoh = run(binary, "panda-elastic-fl", "--duration", "200", "--hold", "zoh")
     long_pred = run(binary, "panda-elastic-fl", "--duration", "200")
     out += [
