@@ -300,3 +300,57 @@ fn builder_rejects_bad_parameters() {
         Err(DynError::InvalidInertia { .. })
     ));
 }
+
+#[test]
+fn parse_errors_name_line_element_and_attribute() {
+    let good = robot(&[
+        link("base", 1.0, 0.01),
+        link("l1", 1.0, 0.01),
+        joint("j1", "revolute", "base", "l1"),
+    ]);
+    let reason = |text: &str| match err(text) {
+        DynError::UrdfParse { reason } => reason,
+        e => panic!("{e:?} should be UrdfParse"),
+    };
+    let r = reason(&good.replace(r#"<origin xyz="0 0 0.2""#, r#"<origin xyz="1  2""#));
+    assert_eq!(
+        r,
+        "line 6, column 9: joint `j1`: origin xyz: expected 3 numbers, got `1  2`"
+    );
+    let r = reason(&good.replace(r#"<origin xyz="0 0 0.2""#, "<origin xyz=\"0\t0\n nan\""));
+    assert!(
+        r.contains("joint `j1`: origin xyz: `nan` is not finite"),
+        "{r}"
+    );
+    let r = reason(&good.replace(r#"<mass value="1"/>"#, r#"<mass value="heavy"/>"#));
+    assert!(
+        r.contains("link `base`: mass value: `heavy` is not a number"),
+        "{r}"
+    );
+    let r = reason(&good.replace(r#"ixx="0.01""#, r#"ixx="1e999""#));
+    assert!(
+        r.contains("link `base`: inertia ixx: `1e999` is not finite"),
+        "{r}"
+    );
+    let r = reason(&good.replace("type=\"revolute\"", "type=\"hinge\""));
+    assert!(r.contains("joint `j1`: unknown joint type `hinge`"), "{r}");
+    let r = reason(&good.replace("<child link=\"l1\"/>", ""));
+    assert!(r.contains("joint `j1`: no <child>"), "{r}");
+    let r = reason(
+        &good
+            .replace("<robot ", "<robo ")
+            .replace("</robot>", "</robo>"),
+    );
+    assert!(r.contains("not <robot>"), "{r}");
+    // Whitespace of every kind separates numbers; visual and unknown elements are ignored.
+    let spaced = good
+        .replace(r#"xyz="0 0 0.2""#, "xyz=\" 0\t\t0 \n 0.2 \"")
+        .replace(
+            "<axis",
+            "<visual><geometry><mesh/></geometry></visual><gazebo/><axis",
+        );
+    assert_eq!(
+        Model::from_urdf_str(&spaced).unwrap(),
+        Model::from_urdf_str(&good).unwrap()
+    );
+}
