@@ -174,11 +174,46 @@ fn bench_high_order(c: &mut Criterion) {
     group.finish();
 }
 
+/// A serial chain URDF of `n` revolute joints, as `chain()` of flex-dyn's `tests/hostile.rs`.
+fn chain_urdf(n: usize) -> String {
+    use std::fmt::Write;
+    let mut s = String::from("<robot name=\"chain\">\n");
+    for i in 0..=n {
+        writeln!(
+            s,
+            r#"<link name="l{i}"><inertial><origin xyz="0 0 0.05"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#
+        )
+        .unwrap();
+    }
+    for i in 1..=n {
+        writeln!(
+            s,
+            r#"<joint name="j{i}" type="revolute"><parent link="l{}"/><child link="l{i}"/><origin xyz="0 0 0.1"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>"#,
+            i - 1
+        )
+        .unwrap();
+    }
+    s.push_str("</robot>\n");
+    s
+}
+
+/// Loading a 20,000-link chain from URDF text (parse + tree + model).
+fn bench_urdf_load(c: &mut Criterion) {
+    let text = chain_urdf(20_000);
+    let mut group = c.benchmark_group("urdf");
+    group.sample_size(10);
+    group.bench_function("load_chain_20000", |b| {
+        b.iter(|| Model::from_urdf_str(black_box(&text)).unwrap());
+    });
+    group.finish();
+}
+
 criterion_group!(
     benches,
     bench_rnea,
     bench_crba,
     bench_forward_dynamics,
-    bench_high_order
+    bench_high_order,
+    bench_urdf_load
 );
 criterion_main!(benches);
