@@ -84,6 +84,39 @@ def test_bad_urdf_file_is_model_error(tmp_path: Path) -> None:
         fj.Model.from_urdf(path)
 
 
+def chain_urdf(n: int) -> str:
+    """A serial chain of ``n`` revolute joints (``n + 1`` links), as in flex-dyn's tests/hostile.rs."""
+    link = (
+        '<link name="l{i}"><inertial><origin xyz="0 0 0.05"/><mass value="1"/>'
+        '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>\n'
+    )
+    joint = (
+        '<joint name="j{i}" type="revolute"><parent link="l{p}"/><child link="l{i}"/>'
+        '<origin xyz="0 0 0.1"/><axis xyz="0 1 0"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>\n'
+    )
+    return (
+        '<robot name="chain">\n'
+        + "".join(link.format(i=i) for i in range(n + 1))
+        + "".join(joint.format(i=i, p=i - 1) for i in range(1, n + 1))
+        + "</robot>\n"
+    )
+
+
+def test_huge_urdf_is_model_error_not_an_abort() -> None:
+    """A 200 000-link chain is refused (its nv × nv workspace would need 320 GB), quickly and
+    without aborting the interpreter."""
+    text = chain_urdf(200_000)
+    with pytest.raises(fj.ModelError, match=r"nv = 200000") as info:
+        fj.Model.from_urdf_string(text)
+    assert "320000000000 bytes" in str(info.value)
+    del text
+    # The interpreter is alive and the library usable.
+    m = fj.Model.from_urdf_string(chain_urdf(3))
+    tau = m.rnea(np.zeros(3), np.zeros(3), np.zeros(3))
+    assert tau.shape == (3,) and np.all(np.isfinite(tau))
+
+
 def test_unknown_locked_joint() -> None:
     with pytest.raises(fj.ModelError, match="no_such_joint"):
         fj.Model.from_urdf(urdf_path("panda"), locked_joints=["no_such_joint"])
