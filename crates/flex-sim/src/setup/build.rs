@@ -140,7 +140,9 @@ impl Experiment {
     /// Runs the setup, streaming records to `sink` (its `begin` is called here; the caller
     /// calls `finish`), and returns the summary: `max_tracking_error` over the run after
     /// `run.transient` (the check figure), `final_tracking_error`, `initial_error` and
-    /// `max_error_last_second` against the reference (or the regulator's set-point).
+    /// `max_error_last_second` against the reference (or the regulator's set-point); with
+    /// neither a reference nor a set-point nor `run.twin`, `max_link_motion` = max |q(t) − q(t₀)|
+    /// after `run.transient`. Every figure of a successful run is finite.
     ///
     /// # Errors
     /// Whatever the plant, the controller or the sink returns.
@@ -162,7 +164,10 @@ impl Experiment {
         let mut sample = ReferenceSample::new(self.nv);
         let (mut initial, mut after, mut last_second, mut last) = (0.0f64, 0.0f64, 0.0f64, 0.0);
         let mut link_error = 0.0f64;
+        // Without a reference or a twin: how far the links moved, max |q(t) − q(t₀)|.
+        let mut motion = 0.0f64;
         let (transient, n) = (self.transient, self.nv);
+        let q_start = self.sim.state().get(..n).unwrap_or_default().to_vec();
         let t_end = self.sim.t() + self.duration;
         let steps = steps_for(self.duration, self.sim.integrator().dt())?;
         let every = self.log_every as u64;
@@ -188,6 +193,9 @@ impl Experiment {
                     last_second = last_second.max(e);
                 }
                 last = e;
+            }
+            if t >= transient {
+                motion = motion.max(max_diff(q, &q_start));
             }
             if let Some(tw) = self.twin.as_ref() {
                 link_error = link_error.max(max_diff(q, tw.state().get(..n).unwrap_or_default()));
@@ -219,7 +227,8 @@ impl Experiment {
                 ("max_tracking_error", after)
             }
             (false, true) => ("max_link_error", link_error),
-            (false, false) => ("max_tracking_error", f64::NAN),
+            // Nothing to measure against: report the motion (finite, unlike a NaN "no figure").
+            (false, false) => ("max_link_motion", motion),
         };
         Ok(Summary {
             scenario: format!("setup {}", self.name),
@@ -360,6 +369,15 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
             format!("{dt} s is longer than the run ({duration} s)"),
         ));
     }
+    if let ControlMode::Sampled { period } = mode
+        && period > duration
+    {
+        // (A predictive hold would also integrate its predictor over half of it at once.)
+        return Err(bad(
+            "run.control_period",
+            format!("{period} s is longer than the run ({duration} s)"),
+        ));
+    }
     let log_every = ((log_period / dt).round() as usize).max(1);
 
     let mut plant_drives_elastic = None;
@@ -428,19 +446,14 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
                 )?)
             }
             Kind::AntagonisticLinear => {
-                let m = spec.motors.unwrap_or(2);
+                // Checked first: the sizes below are m·n.
+                let m = two_motors(p, spec)?;
                 let k = per_joint(
                     &format!("{p}.k"),
                     required(&format!("{p}.k"), spec.k.as_ref())?,
                     m * n,
                 )?;
                 let [b, d_q, d_theta] = motor_params(p, spec, n, m)?;
-                if m != 2 {
-                    return Err(bad(
-                        "drives.motors",
-                        "the simulator's antagonistic plant has 2 motors per joint",
-                    ));
-                }
                 let lin = |i: usize| -> Result<Vec<SharedTransmission>> {
                     k.get(i * n..(i + 1) * n)
                         .unwrap_or_default()
@@ -613,7 +626,7 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
                 &["antagonistic_constant_cancellation"],
                 "antagonistic_linear",
             )?;
-            let m = ctrl_drives.motors.unwrap_or(2);
+            let m = two_motors("controller.drives", &ctrl_drives)?;
             let k = per_joint(
                 "controller.drives.k",
                 required("controller.drives.k", ctrl_drives.k.as_ref())?,
@@ -753,6 +766,18 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
         mode,
         twin,
     })
+}
+
+/// `drives.motors` of `antagonistic_linear` drives: 2 (the default), the only count the
+/// simulator's antagonistic plant has (checked before any m·n-sized buffer is made).
+fn two_motors(p: &str, spec: &DrivesSpec) -> Result<usize> {
+    match spec.motors {
+        None | Some(2) => Ok(2),
+        Some(m) => Err(bad(
+            &format!("{p}.motors"),
+            format!("the simulator's antagonistic plant has 2 motors per joint, got {m}"),
+        )),
+    }
 }
 
 fn disturbed<S: Springs>(

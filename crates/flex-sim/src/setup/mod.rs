@@ -210,11 +210,12 @@ fn key_at_line(text: &str, line: usize) -> Option<String> {
             let key = l
                 .split_once('=')
                 .map(|(k, _)| k.trim().trim_matches('"').to_string());
-            return Some(match key {
-                Some(k) if table.is_empty() => k,
-                Some(k) => format!("{table}.{k}"),
-                None => table,
-            });
+            return match key {
+                Some(k) if table.is_empty() => Some(k),
+                Some(k) => Some(format!("{table}.{k}")),
+                None if table.is_empty() => None,
+                None => Some(table),
+            };
         }
     }
     None
