@@ -15,7 +15,7 @@
 //!
 //! Each crate's error enum (`DynError`, `CtrlError`, `SimError`) implements [`Classify`];
 //! [`to_py_err`] turns any of them into a `PyErr`. The wrapping variants (`CtrlError::Dyn`,
-//! `SimError::Ctrl`, `SimError::Dyn`, `SimError::ControllerFailed`) forward to the wrapped error's class.
+//! `SimError::Ctrl`, `SimError::Dyn`, `SimError::ControllerFailed`, `SimError::PlantFailed`) forward to the wrapped error's class.
 //!
 //! | Rust variant | Python class |
 //! | --- | --- |
@@ -24,7 +24,7 @@
 //! | `NoConvergence` | `NoConvergenceError` |
 //! | `OutOfDomain` | `OutOfDomainError` |
 //! | `DynError::{UrdfParse, InvalidTree, InvalidInertia, InvalidModel, UnsupportedJoint}` | `ModelError` |
-//! | `SimError::NonFinite` (a diverging run), `SimError::Mcap` (malformed file), `SimError::Interrupted` | `FlexError` |
+//! | `SimError::Diverged` (a diverging run), `SimError::NonFinite` (a NaN record), `SimError::Mcap` (malformed file), `SimError::Interrupted` | `FlexError` |
 //! | `DynError::Io`, `SimError::Io` | `OSError` (subclass by `io::ErrorKind` where known) |
 
 use std::fmt::Display;
@@ -224,11 +224,14 @@ impl Classify for SimError {
             | SimError::InvalidSetup { .. }
             | SimError::UnknownScenario { .. } => Class::Value,
             // A simulation that diverges (non-finite state) is a numerical failure, not bad input.
-            SimError::NonFinite { .. } | SimError::Mcap { .. } | SimError::Interrupted { .. } => {
-                Class::Flex
-            }
+            SimError::NonFinite { .. }
+            | SimError::Diverged { .. }
+            | SimError::Mcap { .. }
+            | SimError::Interrupted { .. } => Class::Flex,
             SimError::Io { .. } => Class::Os,
-            SimError::ControllerFailed { source, .. } => source.class(),
+            SimError::ControllerFailed { source, .. } | SimError::PlantFailed { source, .. } => {
+                source.class()
+            }
             SimError::Ctrl(e) => e.class(),
             SimError::Dyn(e) => e.class(),
         }

@@ -55,13 +55,42 @@ pub enum SimError {
         reason: String,
     },
     /// The controller failed during a run (e.g. a singular matrix): the cause and the
-    /// simulated time of the RK4 stage at which it happened.
-    #[error("controller failed at t = {t:.6} s: {source}")]
+    /// simulated time of the RK4 stage at which it happened. When the cause is a NaN / inf,
+    /// the message adds that the simulation has probably diverged.
+    #[error("controller failed at t = {t:.6} s: {source}{}", diverged_hint(source))]
     ControllerFailed {
         /// Simulated time \[s\] of the failing evaluation.
         t: f64,
         /// What went wrong.
         source: Box<SimError>,
+    },
+    /// The plant's dynamics failed during a run for a reason other than a NaN / inf (e.g. a
+    /// transmission driven outside its domain, a mass matrix that is not positive definite):
+    /// the cause and the simulated time of the RK4 stage at which it happened.
+    #[error("plant dynamics failed at t = {t:.6} s: {source}")]
+    PlantFailed {
+        /// Simulated time \[s\] of the failing evaluation.
+        t: f64,
+        /// What went wrong.
+        source: Box<SimError>,
+    },
+    /// The simulation diverged: at simulated time `t` (of the RK4 stage where it was seen)
+    /// the state, its derivative or the controller's output became NaN or ±inf, or the
+    /// plant's dynamics broke down on non-finite values (`cause`, kept). The step is not
+    /// taken: the state stays at the last finite one, at the step's start.
+    #[error(
+        "the simulation diverged at t = {t:.6} s: the {what} became non-finite (NaN or inf){}",
+        cause_suffix(cause.as_deref())
+    )]
+    Diverged {
+        /// Simulated time \[s\] at which it was detected (for an RK4 stage: the stage time).
+        t: f64,
+        /// Which quantity (`"state"`, `"state derivative"`, `"controller output"`,
+        /// `"predicted state"`, `"predictor state derivative"`).
+        what: &'static str,
+        /// The low-level error of the plant's dynamics that revealed it, if any.
+        #[source]
+        cause: Option<Box<SimError>>,
     },
     /// A setup (file, dict or struct) is wrong: the dotted key and, for files, the line.
     #[error("setup{}: {key}: {reason}", .line.map(|l| format!(" line {l}")).unwrap_or_default())]
@@ -96,6 +125,8 @@ impl SimError {
     pub fn controller_failed_at(t: f64, e: SimError) -> Self {
         match e {
             SimError::ControllerFailed { .. }
+            | SimError::PlantFailed { .. }
+            | SimError::Diverged { .. }
             | SimError::Interrupted { .. }
             | SimError::DimensionMismatch { .. }
             | SimError::InvalidOption { .. }
@@ -104,6 +135,46 @@ impl SimError {
                 t,
                 source: Box::new(other),
             },
+        }
+    }
+
+    /// Attach the simulated time to an error of the plant's dynamics at a stage whose
+    /// derivative is `what`: a NaN / inf becomes [`SimError::Diverged`] (keeping the error as
+    /// its cause), any other failure [`SimError::PlantFailed`]; option, size, interrupt and
+    /// already-timed errors pass through unchanged.
+    pub fn plant_failed_at(t: f64, what: &'static str, e: SimError) -> Self {
+        match e {
+            SimError::ControllerFailed { .. }
+            | SimError::PlantFailed { .. }
+            | SimError::Diverged { .. }
+            | SimError::Interrupted { .. }
+            | SimError::DimensionMismatch { .. }
+            | SimError::InvalidOption { .. }
+            | SimError::InvalidSetup { .. } => e,
+            other if other.is_non_finite() => SimError::Diverged {
+                t,
+                what,
+                cause: Some(Box::new(other)),
+            },
+            other => SimError::PlantFailed {
+                t,
+                source: Box::new(other),
+            },
+        }
+    }
+
+    /// Whether this error is (or was caused by) a NaN / ±inf value.
+    pub fn is_non_finite(&self) -> bool {
+        match self {
+            SimError::NonFinite { .. }
+            | SimError::Diverged { .. }
+            | SimError::Dyn(DynError::NonFinite { .. })
+            | SimError::Ctrl(CtrlError::NonFinite { .. })
+            | SimError::Ctrl(CtrlError::Dyn(DynError::NonFinite { .. })) => true,
+            SimError::ControllerFailed { source, .. } | SimError::PlantFailed { source, .. } => {
+                source.is_non_finite()
+            }
+            _ => false,
         }
     }
 
@@ -122,6 +193,34 @@ impl SimError {
             what,
             reason: reason.into(),
         }
+    }
+}
+
+/// The tail of a [`SimError::ControllerFailed`] message whose cause is a NaN / inf.
+fn diverged_hint(source: &SimError) -> &'static str {
+    if source.is_non_finite() {
+        " (non-finite values: the simulation has probably diverged)"
+    } else {
+        ""
+    }
+}
+
+/// The tail of a [`SimError::Diverged`] message: its cause, if any.
+fn cause_suffix(cause: Option<&SimError>) -> String {
+    cause.map(|c| format!("; cause: {c}")).unwrap_or_default()
+}
+
+/// `Err(Diverged { what, t })` if any entry of `v` (a state, a state derivative, a controller
+/// output of a run) is NaN or ±inf.
+pub(crate) fn check_diverged(what: &'static str, t: f64, v: &[f64]) -> Result<()> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(SimError::Diverged {
+            t,
+            what,
+            cause: None,
+        })
     }
 }
 

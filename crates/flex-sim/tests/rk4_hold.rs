@@ -275,7 +275,7 @@ fn a_failing_prediction_is_an_error_and_leaves_the_state() {
     let mut sim = sim.with_predictive_hold(Failing).unwrap();
     let before = sim.state().to_vec();
     let e = sim.step().unwrap_err();
-    assert!(matches!(e, SimError::NonFinite { .. }), "{e}");
+    assert!(matches!(e, SimError::Diverged { .. }), "{e}");
     assert_eq!(sim.state(), &before[..]);
     assert_eq!(sim.integrator().steps(), 0);
 }

@@ -472,11 +472,12 @@ fn non_finite_derivative_is_reported_with_its_time() {
     let x_before = sim.state().to_vec();
     // Step 4 runs from t = 0.03; its stage 2 is at t = 0.035 < 0.0355, stage 4 at 0.04.
     match sim.step() {
-        Err(SimError::NonFinite { what, t }) => {
+        Err(SimError::Diverged { what, t, cause }) => {
             assert_eq!(what, "state derivative");
+            assert!(cause.is_none());
             assert!((t - 0.04).abs() < 1e-12, "t = {t}");
         }
-        other => panic!("expected NonFinite, got {other:?}"),
+        other => panic!("expected Diverged, got {other:?}"),
     }
     // The failed step left state and clock unchanged.
     assert_eq!(sim.state(), &x_before[..]);
@@ -485,7 +486,7 @@ fn non_finite_derivative_is_reported_with_its_time() {
     let mut sink = MemorySink::new();
     assert!(matches!(
         sim.run(1.0, 1, &mut sink),
-        Err(SimError::NonFinite { .. })
+        Err(SimError::Diverged { .. })
     ));
 }
 
@@ -510,11 +511,11 @@ fn non_finite_controller_output_is_reported() {
     sim.step().unwrap();
     sim.step().unwrap();
     match sim.step() {
-        Err(SimError::NonFinite { what, t }) => {
+        Err(SimError::Diverged { what, t, .. }) => {
             assert_eq!(what, "controller output");
             assert!((t - 0.025).abs() < 1e-12, "t = {t}");
         }
-        other => panic!("expected NonFinite, got {other:?}"),
+        other => panic!("expected Diverged, got {other:?}"),
     }
 }
 

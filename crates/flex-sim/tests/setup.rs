@@ -177,7 +177,7 @@ fn feedback_linearization_on_robots_that_are_not_bundled() {
             Err(e) => assert!(
                 matches!(
                     e,
-                    SimError::ControllerFailed { .. } | SimError::NonFinite { .. }
+                    SimError::ControllerFailed { .. } | SimError::Diverged { .. }
                 ),
                 "{urdf}: {e}"
             ),

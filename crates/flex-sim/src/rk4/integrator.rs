@@ -1,7 +1,7 @@
 //! The fixed-step RK4 integrator [`Rk4`] of a closed loop (scheme in the [module docs](super)).
 
 use super::{ControlMode, Controller, Hold, PERIOD_TOLERANCE, Plant};
-use crate::error::{Result, SimError, check_finite, check_len};
+use crate::error::{Result, SimError, check_diverged, check_len};
 
 /// Fixed-step classic RK4 integrator of a closed loop (module docs give the scheme).
 ///
@@ -283,7 +283,7 @@ impl Rk4 {
         controller
             .compute(t_mid, xp, u)
             .map_err(|e| SimError::controller_failed_at(t_mid, e))?;
-        check_finite("controller output", t_mid, u)?;
+        check_diverged("controller output", t_mid, u)?;
         self.u_valid = true;
         self.u_known = true;
         Ok(())
@@ -300,7 +300,7 @@ impl Rk4 {
         controller
             .compute(t, x, &mut self.u)
             .map_err(|e| SimError::controller_failed_at(t, e))?;
-        check_finite("controller output", t, &self.u)
+        check_diverged("controller output", t, &self.u)
     }
 
     /// x̂(t + T/2) into `xp`: ⌈m/2⌉ RK4 steps of the predictor from (t, x) with the input `u`
@@ -324,17 +324,25 @@ impl Rk4 {
             let ti = t + i as f64 * h;
             let th = ti + 0.5 * h;
             let t1 = ti + h;
-            predictor.derivative(ti, xp, u, k1)?;
-            check_finite("predictor state derivative", ti, k1)?;
+            predictor
+                .derivative(ti, xp, u, k1)
+                .map_err(|e| SimError::plant_failed_at(ti, PD, e))?;
+            check_diverged(PD, ti, k1)?;
             axpy_to(xs, xp, 0.5 * h, k1);
-            predictor.derivative(th, xs, u, k2)?;
-            check_finite("predictor state derivative", th, k2)?;
+            predictor
+                .derivative(th, xs, u, k2)
+                .map_err(|e| SimError::plant_failed_at(th, PD, e))?;
+            check_diverged(PD, th, k2)?;
             axpy_to(xs, xp, 0.5 * h, k2);
-            predictor.derivative(th, xs, u, k3)?;
-            check_finite("predictor state derivative", th, k3)?;
+            predictor
+                .derivative(th, xs, u, k3)
+                .map_err(|e| SimError::plant_failed_at(th, PD, e))?;
+            check_diverged(PD, th, k3)?;
             axpy_to(xs, xp, h, k3);
-            predictor.derivative(t1, xs, u, k4)?;
-            check_finite("predictor state derivative", t1, k4)?;
+            predictor
+                .derivative(t1, xs, u, k4)
+                .map_err(|e| SimError::plant_failed_at(t1, PD, e))?;
+            check_diverged(PD, t1, k4)?;
             let c = h / 6.0;
             for ((((o, a), b), d), e) in xp
                 .iter_mut()
@@ -347,16 +355,17 @@ impl Rk4 {
             }
         }
         let t_mid = t + half;
-        check_finite("predicted state", t_mid, xp)?;
+        check_diverged("predicted state", t_mid, xp)?;
         Ok(t_mid)
     }
 
     /// Advances `x` from tₖ to tₖ₊₁ = tₖ + dt by one RK4 step. Allocates nothing.
     ///
     /// On error `x` and the clock are left unchanged. Errors: `DimensionMismatch` if `x` is not
-    /// of size `state_dim`; `NonFinite { t }` if the controller output (at the stage time), a
-    /// stage derivative (at the stage time) or the new state (at tₖ₊₁) is NaN/inf; whatever the
-    /// plant or controller returns; `InvalidOption` with [`Hold::Predictive`] (use
+    /// of size `state_dim`; `Diverged { t }` if the controller output (at the stage time), a
+    /// stage derivative (at the stage time) or the new state (at tₖ₊₁) is NaN/inf, or the plant's
+    /// dynamics fail on a NaN/inf (the plant's error kept as the cause); `PlantFailed { t }` for
+    /// any other failure of the plant; `ControllerFailed { t }` for the controller's; `InvalidOption` with [`Hold::Predictive`] (use
     /// [`Rk4::step_with_predictor`]).
     pub fn step<P: Plant + ?Sized, C: Controller + ?Sized>(
         &mut self,
@@ -375,7 +384,7 @@ impl Rk4 {
     ///
     /// # Errors
     /// Those of [`Rk4::step`] (but not the hold one); `DimensionMismatch` if `predictor` does
-    /// not have the integrator's state and input sizes; `NonFinite` for a non-finite predicted
+    /// not have the integrator's state and input sizes; `Diverged` for a non-finite predicted
     /// state or predictor derivative; whatever the predictor returns.
     pub fn step_with_predictor<P, Q, C>(
         &mut self,
@@ -422,8 +431,10 @@ impl Rk4 {
         } = self;
 
         // Stage 1 at (t, x) with the input applied at (t, x).
-        plant.derivative(t, x, u, k1)?;
-        check_finite("state derivative", t, k1)?;
+        plant
+            .derivative(t, x, u, k1)
+            .map_err(|e| SimError::plant_failed_at(t, SD, e))?;
+        check_diverged(SD, t, k1)?;
 
         // Stage 2 at (t + h/2, x + h/2 k1).
         let th = t + 0.5 * h;
@@ -452,7 +463,7 @@ impl Rk4 {
             *o = xi + c * (a + 2.0 * b + 2.0 * d + e);
         }
         let t_next = self.t0 + (self.steps + 1) as f64 * h;
-        check_finite("state", t_next, &self.xs)?;
+        check_diverged("state", t_next, &self.xs)?;
         x.copy_from_slice(&self.xs);
         self.steps += 1;
         // Continuous: the next step needs k(t_{k+1}, x_{k+1}). Sampled: the held value stays
@@ -461,6 +472,10 @@ impl Rk4 {
         Ok(())
     }
 }
+
+/// The quantity of a plant's (a predictor's) failing derivative in [`SimError::Diverged`].
+const SD: &str = "state derivative";
+const PD: &str = "predictor state derivative";
 
 /// Number of dt steps in a control period, or `InvalidOption`.
 fn hold_steps(period: f64, dt: f64) -> Result<u64> {
@@ -509,12 +524,16 @@ fn stage<P: Plant + ?Sized, C: Controller + ?Sized>(
         controller
             .compute(t, xs, us)
             .map_err(|e| SimError::controller_failed_at(t, e))?;
-        check_finite("controller output", t, us)?;
-        plant.derivative(t, xs, us, dx)?;
+        check_diverged("controller output", t, us)?;
+        plant
+            .derivative(t, xs, us, dx)
+            .map_err(|e| SimError::plant_failed_at(t, SD, e))?;
     } else {
-        plant.derivative(t, xs, u_held, dx)?;
+        plant
+            .derivative(t, xs, u_held, dx)
+            .map_err(|e| SimError::plant_failed_at(t, SD, e))?;
     }
-    check_finite("state derivative", t, dx)
+    check_diverged(SD, t, dx)
 }
 
 #[cfg(test)]

@@ -347,6 +347,8 @@ impl<P: Plant> Sim<P, crate::laws::HeldInput> {
     /// # Errors
     /// `DimensionMismatch` / `NonFinite` for a bad `u`; errors of the step.
     pub fn step_with_input(&mut self, u: &[f64]) -> Result<()> {
+        // A bad input is the caller's, not a divergence of the simulation.
+        check_finite("input", self.rk4.time(), u)?;
         self.controller.set(u)?;
         self.rk4.input_changed();
         self.step()
