@@ -191,10 +191,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     motion.sample_into(t_switch, &mut sample)?;
     let cmd = Command::at(t_switch).with_reference(sample.view());
     let mut fresh_tau = vec![0.0; n];
-    FeedbackLinearization::new(&model, &drives, &fl_gains)?.compute_into(&state, &cmd, &mut fresh_tau)?;
+    FeedbackLinearization::new(&model, &drives, &fl_gains)?.compute_into(
+        &state,
+        &cmd,
+        &mut fresh_tau,
+    )?;
     // What the old law would have sent at the same measurement.
     let mut old_at_switch = vec![0.0; n];
-    CancellingPd::new(&model, &drives, &gains, &home)?.compute_into(&state, &cmd, &mut old_at_switch)?;
+    CancellingPd::new(&model, &drives, &gains, &home)?.compute_into(
+        &state,
+        &cmd,
+        &mut old_at_switch,
+    )?;
     let stale = max_abs_diff(&sent_after, &fresh_tau);
     assert!(
         stale <= 1e-9 * (1.0 + fresh_tau.iter().fold(0.0f64, |m, v| m.max(v.abs()))),

@@ -19,13 +19,13 @@
 //!
 //! | Rust variant | Python class |
 //! | --- | --- |
-//! | `DimensionMismatch`, `DynError::NonFinite`, `CtrlError::NonFinite`, `CtrlError::InvalidParameter`, `SimError::InvalidOption`, `SimError::UnknownScenario` | `ValueError` |
+//! | `DimensionMismatch`, `DynError::NonFinite`, `CtrlError::NonFinite`, `CtrlError::InvalidParameter`, `CtrlError::Parse`, `SimError::InvalidOption`, `SimError::UnknownScenario` | `ValueError` |
 //! | `Singular` | `SingularError` |
 //! | `NoConvergence` | `NoConvergenceError` |
 //! | `OutOfDomain` | `OutOfDomainError` |
 //! | `DynError::{UrdfParse, InvalidTree, InvalidInertia, InvalidModel, UnsupportedJoint}` | `ModelError` |
 //! | `SimError::Diverged` (a diverging run), `SimError::NonFinite` (a NaN record), `SimError::Mcap` (malformed file), `SimError::Interrupted` | `FlexError` |
-//! | `DynError::Io`, `SimError::Io` | `OSError` (subclass by `io::ErrorKind` where known) |
+//! | `DynError::Io`, `CtrlError::Io`, `SimError::Io` | `OSError` (subclass by the `io::ErrorKind` of the source) |
 
 use std::fmt::Display;
 
@@ -115,7 +115,7 @@ pub(crate) enum Class {
 }
 
 /// Which Python exception class an error becomes.
-pub(crate) trait Classify: Display {
+pub(crate) trait Classify: Display + std::error::Error {
     /// The class of this error.
     fn class(&self) -> Class;
 }
@@ -152,8 +152,29 @@ pub(crate) fn raise(py: Python<'_>, class: Class, message: String) -> PyErr {
 }
 
 /// Convert any flexjoint Rust error to its Python exception (message = its `Display`).
+/// File errors become the `OSError` subclass of the `io::Error` in their source chain.
 pub(crate) fn to_py_err<E: Classify>(py: Python<'_>, error: E) -> PyErr {
-    raise(py, error.class(), error.to_string())
+    let class = error.class();
+    if let Class::Os = class {
+        let mut source = std::error::Error::source(&error);
+        while let Some(s) = source {
+            if let Some(io) = s.downcast_ref::<std::io::Error>() {
+                return os_error(io.kind(), error.to_string());
+            }
+            source = s.source();
+        }
+    }
+    raise(py, class, error.to_string())
+}
+
+/// `FileNotFoundError`, `PermissionError`, `IsADirectoryError` or `OSError` by `kind`.
+fn os_error(kind: std::io::ErrorKind, message: String) -> PyErr {
+    match kind {
+        std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(message),
+        std::io::ErrorKind::PermissionDenied => PyPermissionError::new_err(message),
+        std::io::ErrorKind::IsADirectory => PyIsADirectoryError::new_err(message),
+        _ => PyOSError::new_err(message),
+    }
 }
 
 /// `result.or_raise(py)?` — convert a Rust error into the mapped Python exception.
@@ -177,17 +198,7 @@ pub(crate) fn read_file(path: &std::path::Path) -> PyResult<String> {
 /// The Python exception of a failed file access: `FileNotFoundError`, `PermissionError`,
 /// `IsADirectoryError` or `OSError` by `io::ErrorKind`, with the message of [`DynError::Io`].
 pub(crate) fn io_error(path: &std::path::Path, e: &std::io::Error) -> PyErr {
-    let message = DynError::Io {
-        path: path.display().to_string(),
-        reason: e.to_string(),
-    }
-    .to_string();
-    match e.kind() {
-        std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(message),
-        std::io::ErrorKind::PermissionDenied => PyPermissionError::new_err(message),
-        std::io::ErrorKind::IsADirectory => PyIsADirectoryError::new_err(message),
-        _ => PyOSError::new_err(message),
-    }
+    os_error(e.kind(), format!("cannot read {}: {e}", path.display()))
 }
 
 /// Add the exception classes to the module.
@@ -207,7 +218,9 @@ impl Classify for CtrlError {
             CtrlError::DimensionMismatch { .. }
             | CtrlError::NonFinite { .. }
             | CtrlError::InvalidParameter { .. }
-            | CtrlError::MissingCommand { .. } => Class::Value,
+            | CtrlError::MissingCommand { .. }
+            | CtrlError::Parse { .. } => Class::Value,
+            CtrlError::Io { .. } => Class::Os,
             CtrlError::Singular { .. } => Class::Singular,
             CtrlError::NoConvergence { .. } => Class::NoConvergence,
             CtrlError::OutOfDomain { .. } => Class::OutOfDomain,

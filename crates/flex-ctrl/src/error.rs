@@ -1,6 +1,6 @@
 //! The error type of flex-ctrl.
 
-use flex_dyn::DynError;
+use flex_dyn::{Cause, DynError};
 
 /// Every way a controller, characteristic or solver of flex-ctrl can fail.
 /// A controller returns one of these instead of a torque; it never outputs NaN/inf.
@@ -70,6 +70,27 @@ pub enum CtrlError {
         law: &'static str,
         /// What is missing.
         what: &'static str,
+    },
+    /// A file (e.g. a drive file) could not be read.
+    #[error("cannot read {what} {path}: {source}")]
+    Io {
+        /// What the file is (e.g. `"drive file"`).
+        what: &'static str,
+        /// The path that was opened.
+        path: String,
+        /// The operating system's error ([`std::io::Error`]), also the error's
+        /// [`source`](std::error::Error::source).
+        source: Cause,
+    },
+    /// A file's text (e.g. a TOML drive file) could not be parsed.
+    #[error("cannot parse {what}: {reason}")]
+    Parse {
+        /// What was parsed (e.g. `"drive file assets/drives/ur5.toml"`).
+        what: String,
+        /// The parser's message, with the line where known.
+        reason: String,
+        /// The parser's error, also the error's [`source`](std::error::Error::source).
+        source: Cause,
     },
     /// An error from the dynamics layer.
     #[error(transparent)]

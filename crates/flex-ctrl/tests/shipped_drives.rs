@@ -42,4 +42,41 @@ fn a_missing_drives_file_names_its_path() {
     let e = ElasticDrives::from_toml_file("/no/such/drives.toml", &samples::ur5().unwrap())
         .unwrap_err();
     assert!(e.to_string().contains("/no/such/drives.toml"), "{e}");
+    // Reads like the URDF one, and keeps the io::Error as its source.
+    assert!(
+        e.to_string()
+            .starts_with("cannot read drive file /no/such/drives.toml: "),
+        "{e}"
+    );
+    let io = std::error::Error::source(&e)
+        .and_then(|s| s.downcast_ref::<std::io::Error>())
+        .unwrap();
+    assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+}
+
+#[test]
+fn a_malformed_drives_file_names_the_line_and_keeps_the_parser_error() {
+    let dir = std::env::temp_dir().join(format!("flexjoint-drives-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    std::fs::write(
+        &path,
+        "[default]\nmotor_inertia = 0.5\nstiffness = \"stiff\"\n",
+    )
+    .unwrap();
+    let e = ElasticDrives::from_toml_file(&path, &samples::ur5().unwrap()).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.starts_with(&format!(
+            "cannot parse drive file {}: line 3",
+            path.display()
+        )),
+        "{text}"
+    );
+    let source = std::error::Error::source(&e).unwrap();
+    assert!(
+        source.downcast_ref::<toml::de::Error>().is_some(),
+        "{source:?}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

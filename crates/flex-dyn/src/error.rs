@@ -38,8 +38,11 @@ pub enum DynError {
     /// The URDF text could not be read or parsed.
     #[error("cannot parse URDF: {reason}")]
     UrdfParse {
-        /// The parser's message.
+        /// The parser's message (with the line and column where known).
         reason: String,
+        /// The XML parser's error, when the text is not well-formed XML (also the error's
+        /// [`source`](std::error::Error::source)).
+        source: Option<Cause>,
     },
     /// The URDF does not describe a tree rooted at a single link.
     #[error("invalid URDF kinematic tree: {reason}")]
@@ -64,13 +67,58 @@ pub enum DynError {
         reason: String,
     },
     /// A file could not be read.
-    #[error("cannot read {path}: {reason}")]
+    #[error("cannot read {path}: {source}")]
     Io {
         /// The path that was opened.
         path: String,
-        /// The operating system's message.
-        reason: String,
+        /// The operating system's error ([`std::io::Error`]), also the error's
+        /// [`source`](std::error::Error::source).
+        source: Cause,
     },
+}
+
+/// The underlying error (an I/O or a parser error) that another error wraps, kept for
+/// [`std::error::Error::source`]: the wrapping error's `source()` is this inner error itself
+/// (so `source().and_then(|e| e.downcast_ref::<std::io::Error>())` works). Shared, so that the
+/// error enums stay `Clone`; two causes compare equal when their messages do.
+#[derive(Clone)]
+pub struct Cause(std::sync::Arc<dyn std::error::Error + Send + Sync + 'static>);
+
+impl Cause {
+    /// Wraps `error`.
+    pub fn new(error: impl std::error::Error + Send + Sync + 'static) -> Self {
+        Self(std::sync::Arc::new(error))
+    }
+
+    /// The inner error, if it is an `E`.
+    pub fn downcast_ref<E: std::error::Error + 'static>(&self) -> Option<&E> {
+        self.0.downcast_ref()
+    }
+}
+
+impl std::ops::Deref for Cause {
+    type Target = dyn std::error::Error + Send + Sync + 'static;
+    fn deref(&self) -> &Self::Target {
+        &*self.0
+    }
+}
+
+impl std::fmt::Display for Cause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Display::fmt(&self.0, f)
+    }
+}
+
+impl std::fmt::Debug for Cause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Debug::fmt(&self.0, f)
+    }
+}
+
+impl PartialEq for Cause {
+    fn eq(&self, other: &Self) -> bool {
+        std::sync::Arc::ptr_eq(&self.0, &other.0) || self.0.to_string() == other.0.to_string()
+    }
 }
 
 /// Result alias of flex-dyn.

@@ -42,7 +42,7 @@ pub use algorithms::{
     forward_kinematics, gravity, mass_solve_in_place, nonlinear_effects, rnea,
 };
 pub use data::Data;
-pub use error::{DynError, Result};
+pub use error::{Cause, DynError, Result};
 pub use high_order::{
     HighOrderOptions, TorqueDerivatives, gravity_derivatives, gravity_jacobian, rnea_derivatives,
     rnea_derivatives_with, rnea_first_derivative,

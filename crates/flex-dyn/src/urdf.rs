@@ -53,7 +53,7 @@ use std::collections::{HashMap, HashSet};
 
 use roxmltree::{Document, Node};
 
-use crate::error::{DynError, Result};
+use crate::error::{Cause, DynError, Result};
 use crate::model::{JointKind, JointLimits, Model, ModelBuilder, validate_inertia};
 use crate::spatial::{Inertia, Mat3, Se3, Vec3};
 
@@ -63,9 +63,25 @@ impl Model {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|e| DynError::Io {
             path: path.display().to_string(),
-            reason: e.to_string(),
+            source: Cause::new(e),
         })?;
         Self::from_urdf_str(&text)
+    }
+
+    /// Build a model from a URDF file, treating the joints named in `locked` as fixed joints
+    /// at zero position (as [`Model::from_urdf_str_locking`]), e.g. the Panda arm without its
+    /// fingers: `Model::from_urdf_file_locking("panda.urdf", &["panda_finger_joint1",
+    /// "panda_finger_joint2"])`.
+    pub fn from_urdf_file_locking(
+        path: impl AsRef<std::path::Path>,
+        locked: &[&str],
+    ) -> Result<Model> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| DynError::Io {
+            path: path.display().to_string(),
+            source: Cause::new(e),
+        })?;
+        Self::from_urdf_str_locking(&text, locked)
     }
 
     /// Build a model from URDF text (SI units, gravity (0, 0, −9.81)).
@@ -84,6 +100,7 @@ impl Model {
         };
         let doc = Document::parse_with_options(text, options).map_err(|e| DynError::UrdfParse {
             reason: e.to_string(),
+            source: Some(Cause::new(e)),
         })?;
         let mut robot = read_robot(&doc)?;
         if !locked.is_empty() {
@@ -206,6 +223,7 @@ impl<'a, 'input> Reader<'a, 'input> {
         let p = self.doc.text_pos_at(node.range().start);
         DynError::UrdfParse {
             reason: format!("line {}, column {}: {what}", p.row, p.col),
+            source: None,
         }
     }
 

@@ -61,6 +61,16 @@ fn malformed_xml() {
         DynError::UrdfParse { .. }
     ));
     assert!(matches!(err("not xml at all"), DynError::UrdfParse { .. }));
+    // The XML parser's error is the source; a semantic URDF error has none.
+    let e = err("<robot name=\"r\"><link name=\"a\"></robot>");
+    let source = std::error::Error::source(&e).expect("the XML error is kept");
+    assert!(!source.to_string().is_empty());
+    assert!(e.to_string().contains(&source.to_string()), "{e}");
+    let e = err("<robot name=\"r\"><joint name=\"j\" type=\"revolute\"/></robot>");
+    assert!(
+        matches!(e, DynError::UrdfParse { source: None, .. }),
+        "{e:?}"
+    );
 }
 
 #[test]
@@ -70,6 +80,32 @@ fn missing_file_is_io_error() {
         matches!(e, DynError::Io { ref path, .. } if path.contains("nonexistent")),
         "{e}"
     );
+    assert!(
+        e.to_string()
+            .starts_with("cannot read /nonexistent/robot.urdf: "),
+        "{e}"
+    );
+    // The operating system's error is the source, as an io::Error.
+    let io = std::error::Error::source(&e)
+        .and_then(|s| s.downcast_ref::<std::io::Error>())
+        .expect("source() is the io::Error");
+    assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+    let locked = Model::from_urdf_file_locking("/nonexistent/robot.urdf", &["j"]).unwrap_err();
+    assert_eq!(locked, e);
+}
+
+#[test]
+fn a_urdf_file_with_locked_joints_loads_in_one_call() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/urdf/panda.urdf");
+    let m = Model::from_urdf_file_locking(path, &["panda_finger_joint1", "panda_finger_joint2"])
+        .unwrap();
+    assert_eq!(m.nv(), 7);
+    let text = std::fs::read_to_string(path).unwrap();
+    let same = Model::from_urdf_str_locking(&text, &["panda_finger_joint1", "panda_finger_joint2"])
+        .unwrap();
+    assert_eq!(m.joint_names(), same.joint_names());
+    let e = Model::from_urdf_file_locking(path, &["no_such_joint"]).unwrap_err();
+    assert!(e.to_string().contains("no_such_joint"), "{e}");
 }
 
 #[test]
@@ -309,7 +345,7 @@ fn parse_errors_name_line_element_and_attribute() {
         joint("j1", "revolute", "base", "l1"),
     ]);
     let reason = |text: &str| match err(text) {
-        DynError::UrdfParse { reason } => reason,
+        DynError::UrdfParse { reason, .. } => reason,
         e => panic!("{e:?} should be UrdfParse"),
     };
     let r = reason(&good.replace(r#"<origin xyz="0 0 0.2""#, r#"<origin xyz="1  2""#));

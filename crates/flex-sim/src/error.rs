@@ -1,7 +1,7 @@
 //! The error type of flex-sim (DESIGN §2.3: one `thiserror` enum per crate, named fields).
 
 use flex_ctrl::CtrlError;
-use flex_dyn::DynError;
+use flex_dyn::{Cause, DynError};
 
 /// Every way a flex-sim call can fail. Library code returns these instead of panicking.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -45,14 +45,18 @@ pub enum SimError {
     Mcap {
         /// What went wrong.
         reason: String,
+        /// The MCAP library's or JSON parser's error, where there is one (also the error's
+        /// [`source`](std::error::Error::source)).
+        source: Option<Cause>,
     },
     /// A file could not be created, written, flushed or read.
-    #[error("I/O error on {path}: {reason}")]
+    #[error("I/O error on {path}: {source}")]
     Io {
         /// The file.
         path: String,
-        /// The operating system's message.
-        reason: String,
+        /// The operating system's error ([`std::io::Error`]), also the error's
+        /// [`source`](std::error::Error::source).
+        source: Cause,
     },
     /// The controller failed during a run (e.g. a singular matrix): the cause and the
     /// simulated time of the RK4 stage at which it happened. When the cause is a NaN / inf,
@@ -101,6 +105,10 @@ pub enum SimError {
         reason: String,
         /// The line in the setup file, where known.
         line: Option<usize>,
+        /// The error behind it, where there is one (the TOML/JSON parser's, a file's I/O
+        /// error, the drives or URDF loader's), also the error's
+        /// [`source`](std::error::Error::source).
+        source: Option<Cause>,
     },
     /// The run was stopped from outside (Ctrl-C) at simulated time `t`.
     #[error("interrupted at t = {t} s")]
@@ -184,6 +192,21 @@ impl SimError {
             key: key.into(),
             reason: reason.into(),
             line: None,
+            source: None,
+        }
+    }
+
+    /// [`SimError::InvalidSetup`] without a line, caused by `cause` (its message is the
+    /// reason; it is kept as the source).
+    pub fn setup_caused(
+        key: impl Into<String>,
+        cause: impl std::error::Error + Send + Sync + 'static,
+    ) -> Self {
+        SimError::InvalidSetup {
+            key: key.into(),
+            reason: cause.to_string(),
+            line: None,
+            source: Some(Cause::new(cause)),
         }
     }
 

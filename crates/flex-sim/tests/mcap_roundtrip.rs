@@ -291,9 +291,17 @@ fn unwritable_path_is_an_io_error() {
     std::fs::write(&not_a_dir, b"x").unwrap();
     let bad = not_a_dir.join("run.mcap");
     match McapSink::create(&bad, McapOptions::default()) {
-        Err(SimError::Io { path, reason }) => {
+        Err(e @ SimError::Io { .. }) => {
+            let SimError::Io { path, source } = &e else {
+                unreachable!()
+            };
             assert!(path.contains("plain-file"), "{path}");
-            assert!(!reason.is_empty());
+            assert!(!source.to_string().is_empty());
+            // The io::Error is the source.
+            let io = std::error::Error::source(&e)
+                .and_then(|s| s.downcast_ref::<std::io::Error>())
+                .unwrap();
+            assert!(e.to_string().ends_with(&io.to_string()), "{e}");
         }
         other => panic!("expected Io, got {other:?}"),
     }

@@ -88,6 +88,8 @@ fn the_panda_setup_is_the_hand_built_loop() {
         .with_reference(reference.clone())
         .unwrap();
     let plant = ElasticPlant::new(&model, &drives).unwrap();
+    // The setup's predictive hold: the predictor is the controller's (exact) model.
+    let predictor = plant.clone();
     let mut sim = flex_sim::Sim::new(
         plant,
         ctrl,
@@ -95,6 +97,8 @@ fn the_panda_setup_is_the_hand_built_loop() {
         1e-4,
         ControlMode::Sampled { period: 1e-3 },
     )
+    .unwrap()
+    .with_predictive_hold(predictor)
     .unwrap();
     let mut worst = 0.0f64;
     for _ in 0..6000 {
@@ -191,7 +195,9 @@ fn setup_error(text: &str) -> (String, String, Option<usize>) {
     let path = dir.join("bad.toml");
     std::fs::write(&path, text).unwrap();
     match Experiment::from_file(&path) {
-        Err(SimError::InvalidSetup { key, reason, line }) => (key, reason, line),
+        Err(SimError::InvalidSetup {
+            key, reason, line, ..
+        }) => (key, reason, line),
         Err(other) => panic!("not a setup error: {other}"),
         Ok(_) => panic!("accepted: {text}"),
     }
@@ -333,4 +339,60 @@ fn a_setup_step_allocates_nothing() {
         }
         assert_eq!(ALLOCS.with(Cell::get) - before, 0, "{mode}");
     }
+}
+
+#[test]
+fn file_errors_keep_their_source_through_the_chain() {
+    use std::error::Error as _;
+    // A missing drives file: setup error -> flex-ctrl's Io error -> the io::Error.
+    let text = "[robot]\nmodel = \"ur5\"\n[drives]\nfile = \"/no/such/drives.toml\"\n\
+                [controller]\nkind = \"motor_pd\"\n";
+    let e = Setup::from_toml_str(text).unwrap().build().unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("drives.file: cannot read drive file /no/such/drives.toml: "),
+        "{msg}"
+    );
+    let ctrl = e.source().unwrap();
+    assert!(
+        ctrl.downcast_ref::<flex_ctrl::CtrlError>().is_some(),
+        "{ctrl:?}"
+    );
+    let io = ctrl
+        .source()
+        .unwrap()
+        .downcast_ref::<std::io::Error>()
+        .unwrap();
+    assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+
+    // A missing URDF: setup error -> flex-dyn's Io error -> the io::Error.
+    let text = "[robot]\nurdf = \"/no/such/robot.urdf\"\n[drives]\nb = 0.5\nk = 100.0\n\
+                [controller]\nkind = \"motor_pd\"\n";
+    let e = Setup::from_toml_str(text).unwrap().build().unwrap_err();
+    assert!(
+        e.to_string().contains("cannot read /no/such/robot.urdf: "),
+        "{e}"
+    );
+    let io = e
+        .source()
+        .and_then(|d| d.source())
+        .and_then(|s| s.downcast_ref::<std::io::Error>())
+        .unwrap();
+    assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+
+    // A TOML syntax error keeps the parser's error; a missing setup file the io::Error.
+    let e = Setup::from_toml_str("[robot\n").unwrap_err();
+    assert!(
+        e.source()
+            .unwrap()
+            .downcast_ref::<toml::de::Error>()
+            .is_some()
+    );
+    let e = Experiment::from_file("/no/such/setup.toml").unwrap_err();
+    let io = e
+        .source()
+        .unwrap()
+        .downcast_ref::<std::io::Error>()
+        .unwrap();
+    assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
 }

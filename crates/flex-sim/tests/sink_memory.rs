@@ -94,7 +94,7 @@ impl Sink for FailingFinish {
     fn finish(&mut self) -> flex_sim::Result<()> {
         Err(SimError::Io {
             path: "x".into(),
-            reason: "disk full".into(),
+            source: flex_dyn::Cause::new(std::io::Error::other("disk full")),
         })
     }
 }

@@ -22,7 +22,7 @@
 
 use std::collections::BTreeMap;
 
-use flex_dyn::Model;
+use flex_dyn::{Cause, Model};
 use nalgebra::DVector;
 use serde::Deserialize;
 
@@ -105,10 +105,23 @@ impl ElasticDrives {
 
     /// Drives for `model` from TOML text (format in the module docs).
     pub fn from_toml_str(text: &str, model: &Model) -> Result<Self> {
-        let file: DriveFile = toml::from_str(text).map_err(|e| CtrlError::InvalidParameter {
-            what: format!("drive file: {}", e.message()),
-            value: f64::NAN,
-            reason: "cannot parse TOML drive file",
+        Self::parse_toml(text, model, "drive file")
+    }
+
+    /// [`ElasticDrives::from_toml_str`], naming the text `what` in a parse error.
+    fn parse_toml(text: &str, model: &Model, what: &str) -> Result<Self> {
+        let file: DriveFile = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text.get(..s.start).map_or(0, |t| t.matches('\n').count()) + 1);
+            CtrlError::Parse {
+                what: what.to_string(),
+                reason: match line {
+                    Some(l) => format!("line {l}: {}", e.message().trim()),
+                    None => e.message().trim().to_string(),
+                },
+                source: Cause::new(e),
+            }
         })?;
         let names = model.joint_names();
         if let Some(unknown) = file.joints.keys().find(|k| !names.contains(k)) {
@@ -151,12 +164,12 @@ impl ElasticDrives {
     /// Drives for `model` from a TOML file (format in the module docs).
     pub fn from_toml_file(path: impl AsRef<std::path::Path>, model: &Model) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| CtrlError::InvalidParameter {
-            what: format!("drive file {}: {e}", path.display()),
-            value: f64::NAN,
-            reason: "cannot read drive file",
+        let text = std::fs::read_to_string(path).map_err(|e| CtrlError::Io {
+            what: "drive file",
+            path: path.display().to_string(),
+            source: Cause::new(e),
         })?;
-        Self::from_toml_str(&text, model)
+        Self::parse_toml(&text, model, &format!("drive file {}", path.display()))
     }
 
     /// Number of joints.

@@ -171,25 +171,27 @@ impl std::fmt::Debug for McapSink {
     }
 }
 
-fn io_err(path: &Path, e: &std::io::Error) -> SimError {
+fn io_err(path: &Path, e: std::io::Error) -> SimError {
     SimError::Io {
         path: path.display().to_string(),
-        reason: e.to_string(),
+        source: flex_dyn::Cause::new(e),
     }
 }
 
 fn mcap_err(path: &Path, e: mcap::McapError) -> SimError {
     match e {
-        mcap::McapError::Io(io) => io_err(path, &io),
+        mcap::McapError::Io(io) => io_err(path, io),
         other => SimError::Mcap {
             reason: other.to_string(),
+            source: Some(flex_dyn::Cause::new(other)),
         },
     }
 }
 
-fn json_err(e: &serde_json::Error) -> SimError {
+fn json_err(e: serde_json::Error) -> SimError {
     SimError::Mcap {
         reason: format!("JSON: {e}"),
+        source: Some(flex_dyn::Cause::new(e)),
     }
 }
 
@@ -214,7 +216,7 @@ impl McapSink {
     /// file cannot be created (the error names the path).
     pub fn create(path: impl AsRef<Path>, options: McapOptions) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
-        let file = File::create(&path).map_err(|e| io_err(&path, &e))?;
+        let file = File::create(&path).map_err(|e| io_err(&path, e))?;
         let compression = match options.compression {
             McapCompression::None => None,
             McapCompression::Zstd => Some(mcap::Compression::Zstd),
@@ -289,6 +291,7 @@ impl McapSink {
     fn writer_mut(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>> {
         self.writer.as_mut().ok_or_else(|| SimError::Mcap {
             reason: "the MCAP writer is closed".into(),
+            source: None,
         })
     }
 
@@ -311,7 +314,7 @@ impl McapSink {
                 joint_states_schema(),
             ),
         };
-        let schema_bytes = serde_json::to_vec(&schema).map_err(|e| json_err(&e))?;
+        let schema_bytes = serde_json::to_vec(&schema).map_err(|e| json_err(e))?;
         let path = self.path.clone();
         let metadata = self.channel_metadata.clone();
         let writer = self.writer_mut()?;
@@ -349,6 +352,7 @@ impl McapSink {
         } = self;
         let writer = writer.as_mut().ok_or_else(|| SimError::Mcap {
             reason: "the MCAP writer is closed".into(),
+            source: None,
         })?;
         writer
             .write_to_known_channel(&header, buf)
@@ -389,7 +393,7 @@ impl Sink for McapSink {
         md.insert("scenario".into(), meta.scenario.clone());
         md.insert(
             "joint_names".into(),
-            serde_json::to_string(&meta.joint_names).map_err(|e| json_err(&e))?,
+            serde_json::to_string(&meta.joint_names).map_err(|e| json_err(e))?,
         );
         md.insert(
             "library".into(),
@@ -437,7 +441,7 @@ impl Sink for McapSink {
             Channel::Reference => serde_json::to_writer(&mut self.buf, &ReferenceOut(record)),
             _ => serde_json::to_writer(&mut self.buf, &SampleOut(record)),
         };
-        ser.map_err(|e| json_err(&e))?;
+        ser.map_err(|e| json_err(e))?;
         self.write_buf(record.channel.index(), ns)?;
 
         if joint_states {
@@ -448,7 +452,7 @@ impl Sink for McapSink {
                 q: record.q,
                 dq: (record.dq.len() == record.q.len()).then_some(record.dq),
             };
-            serde_json::to_writer(&mut self.buf, &msg).map_err(|e| json_err(&e))?;
+            serde_json::to_writer(&mut self.buf, &msg).map_err(|e| json_err(e))?;
             self.write_buf(SLOT_JOINT_STATES, ns)?;
         }
         self.maybe_flush()
@@ -468,9 +472,9 @@ impl Sink for McapSink {
         let buffered = writer.into_inner();
         let file = buffered
             .into_inner()
-            .map_err(|e| io_err(&self.path, e.error()))?;
+            .map_err(|e| io_err(&self.path, e.into_error()))?;
         if self.options.sync_on_finish {
-            file.sync_all().map_err(|e| io_err(&self.path, &e))?;
+            file.sync_all().map_err(|e| io_err(&self.path, e))?;
         }
         self.flushed = self.written;
         Ok(())

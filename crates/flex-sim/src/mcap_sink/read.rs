@@ -139,7 +139,7 @@ pub fn read_mcap_lenient(path: impl AsRef<Path>) -> Result<McapLog> {
 }
 
 fn read_impl(path: &Path, lenient: bool) -> Result<McapLog> {
-    let file = File::open(path).map_err(|e| io_err(path, &e))?;
+    let file = File::open(path).map_err(|e| io_err(path, e))?;
     let options = mcap::sans_io::LinearReaderOptions::default()
         .with_skip_end_magic(lenient)
         .with_validate_chunk_crcs(true)
@@ -182,10 +182,10 @@ fn read_impl(path: &Path, lenient: bool) -> Result<McapLog> {
             log.meta = meta_from(&ch.metadata);
         }
         if ch.topic == JOINT_STATES_TOPIC {
-            let js: JointStatesIn = serde_json::from_slice(&msg.data).map_err(|e| json_err(&e))?;
+            let js: JointStatesIn = serde_json::from_slice(&msg.data).map_err(|e| json_err(e))?;
             log.joint_states.push(js);
         } else if let Some(channel) = Channel::from_topic(&ch.topic) {
-            let s: SampleIn = serde_json::from_slice(&msg.data).map_err(|e| json_err(&e))?;
+            let s: SampleIn = serde_json::from_slice(&msg.data).map_err(|e| json_err(e))?;
             let rec = Record {
                 channel,
                 t: s.t,

@@ -40,6 +40,7 @@ impl Setup {
                     .unwrap_or_else(|| "setup".into()),
                 reason: e.message().trim().to_string(),
                 line,
+                source: Some(flex_dyn::Cause::new(e)),
             }
         })
     }
@@ -53,7 +54,7 @@ impl Setup {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|e| SimError::Io {
             path: path.display().to_string(),
-            reason: e.to_string(),
+            source: flex_dyn::Cause::new(e),
         })?;
         Self::from_toml_str(&text)
     }
@@ -64,8 +65,13 @@ impl Setup {
     /// # Errors
     /// [`SimError::InvalidSetup`].
     pub fn from_json_str(text: &str) -> Result<Self> {
-        let value: serde_json::Value = serde_json::from_str(text)
-            .map_err(|e| SimError::setup("setup", format!("not valid JSON: {e}")))?;
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| SimError::InvalidSetup {
+                key: "setup".into(),
+                reason: format!("not valid JSON: {e}"),
+                line: None,
+                source: Some(flex_dyn::Cause::new(e)),
+            })?;
         let toml_value = json_to_toml(&value)
             .ok_or_else(|| SimError::setup("setup", "expected a table (a dict) at the top"))?;
         let text =
@@ -74,11 +80,13 @@ impl Setup {
             SimError::InvalidSetup {
                 reason,
                 line: Some(line),
+                source,
                 ..
             } => SimError::InvalidSetup {
                 key: key_at_line(&text, line).unwrap_or_else(|| "setup".into()),
                 reason,
                 line: None,
+                source,
             },
             other => other,
         })
@@ -121,7 +129,7 @@ impl Experiment {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|e| SimError::Io {
             path: path.display().to_string(),
-            reason: e.to_string(),
+            source: flex_dyn::Cause::new(e),
         })?;
         let mut setup = Setup::from_toml_str(&text)?;
         edit(&mut setup);
@@ -154,9 +162,15 @@ fn with_line(e: SimError, text: &str) -> SimError {
             key,
             reason,
             line: None,
+            source,
         } => {
             let line = find_key_line(text, &key);
-            SimError::InvalidSetup { key, reason, line }
+            SimError::InvalidSetup {
+                key,
+                reason,
+                line,
+                source,
+            }
         }
         other => other,
     }

@@ -106,14 +106,8 @@ pub(super) fn load_robot(key: &str, spec: &RobotSpec, base: &Path) -> Result<Mod
         }
         (None, Some(path)) => {
             let path = base.join(path);
-            let text = std::fs::read_to_string(&path).map_err(|e| {
-                bad(
-                    &format!("{key}.urdf"),
-                    format!("cannot read {}: {e}", path.display()),
-                )
-            })?;
-            Model::from_urdf_str_locking(&text, &locked)
-                .map_err(|e| bad(&format!("{key}.urdf"), e.to_string()))?
+            Model::from_urdf_file_locking(&path, &locked)
+                .map_err(|e| SimError::setup_caused(format!("{key}.urdf"), e))?
         }
     };
     match spec.gravity {
@@ -198,7 +192,7 @@ pub(super) fn elastic_drives(
             let path = base.join(file);
             Some(
                 ElasticDrives::from_toml_file(&path, model)
-                    .map_err(|e| bad(&format!("{p}.file"), e.to_string()))?,
+                    .map_err(|e| SimError::setup_caused(format!("{p}.file"), e))?,
             )
         }
         None => None,
