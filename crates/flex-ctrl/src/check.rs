@@ -1,6 +1,9 @@
 //! Input, parameter and output checks shared by every law of the crate (DESIGN §2.3: sizes
 //! and finiteness are checked before anything reaches a torque, and no output is NaN/inf).
 
+use alloc::borrow::ToOwned;
+use alloc::format;
+
 use nalgebra::DVector;
 
 use crate::error::{CtrlError, Result};

@@ -1,5 +1,7 @@
 //! The error type of flex-ctrl.
 
+use alloc::string::String;
+
 use flex_dyn::DynError;
 
 /// Every way a controller, characteristic or solver of flex-ctrl can fail.

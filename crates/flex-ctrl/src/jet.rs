@@ -285,10 +285,21 @@ pub trait Real:
 }
 
 /// The elementary functions of [`Real`] for `f64`: the inherent methods of the same name.
+// With `std`, f64's own (std) methods; without, libm's through `num_traits::Float` (core has
+// no transcendental functions).
+#[cfg(feature = "std")]
 macro_rules! f64_functions {
     ($($m:ident),*) => {$(
         fn $m(self) -> Self {
             f64::$m(self)
+        }
+    )*};
+}
+#[cfg(not(feature = "std"))]
+macro_rules! f64_functions {
+    ($($m:ident),*) => {$(
+        fn $m(self) -> Self {
+            <f64 as num_traits::Float>::$m(self)
         }
     )*};
 }
@@ -301,8 +312,13 @@ impl Real for f64 {
         self
     }
     f64_functions!(sin, cos, tan, asin, atan, sqrt, exp, ln, sinh, cosh, tanh);
+    #[cfg(feature = "std")]
     fn powi(self, n: i32) -> Self {
         f64::powi(self, n)
+    }
+    #[cfg(not(feature = "std"))]
+    fn powi(self, n: i32) -> Self {
+        <f64 as num_traits::Float>::powi(self, n)
     }
 }
 
@@ -320,11 +336,11 @@ impl Real for Jet {
         self.v
     }
     fn sin(self) -> Self {
-        let (s, c) = self.v.sin_cos();
+        let (s, c) = crate::math::sin_cos(self.v);
         self.compose(s, c, -s, -c)
     }
     fn cos(self) -> Self {
-        let (s, c) = self.v.sin_cos();
+        let (s, c) = crate::math::sin_cos(self.v);
         self.compose(c, -s, -c, s)
     }
     fn tan(self) -> Self {

@@ -7,7 +7,10 @@
 //! motor (M·n entries, **motor-major**: motor i of joint j at i·n + j, DESIGN §6) and the
 //! link damping D_q ≥ 0 per joint (n). [`NonlinearJoints`] is M = 1, [`VsaJoints`] M = 2.
 
-use std::sync::Arc;
+use alloc::vec;
+use alloc::vec::Vec;
+
+use alloc::sync::Arc;
 
 use nalgebra::DVector;
 

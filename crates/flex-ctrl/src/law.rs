@@ -43,6 +43,8 @@
 //! # Ok::<(), flex_ctrl::CtrlError>(())
 //! ```
 
+use alloc::boxed::Box;
+
 use nalgebra::DVector;
 
 use crate::antagonistic::{AntagonisticConstantCancellation, AntagonisticState, VsaCancellation};

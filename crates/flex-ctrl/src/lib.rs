@@ -33,6 +33,10 @@
 //! nor panics, rejects mis-sized or non-finite inputs with a [`CtrlError`] and never returns
 //! NaN/inf.
 
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
+
 pub mod antagonistic;
 pub(crate) mod check;
 pub mod elastic;
@@ -41,6 +45,7 @@ pub mod jet;
 pub mod joints;
 pub mod law;
 pub mod linalg;
+mod math;
 pub mod nonlinear;
 pub mod trajectory;
 pub mod transmission;

@@ -66,6 +66,9 @@
 //! [`crate::Linear`], and the safeguarded Newton iteration of [`solve_deformation`]
 //! otherwise, warm-started from the previous φ₀ of the same joint.
 
+use alloc::vec;
+use alloc::vec::Vec;
+
 use flex_dyn::Model;
 use nalgebra::DVector;
 

@@ -18,6 +18,14 @@
 //! give the stiffness reference k_d(t) of the variable-stiffness laws (first three entries
 //! of a sample) and time profiles such as a gravity-free input τ₀(t) (first entry).
 
+use alloc::borrow::ToOwned;
+use alloc::boxed::Box;
+use alloc::format;
+use alloc::vec;
+use alloc::vec::Vec;
+#[cfg(not(feature = "std"))]
+use num_traits::Float;
+
 use core::f64::consts::FRAC_PI_2;
 
 use crate::check::{check_param, check_size};

@@ -330,8 +330,8 @@ impl Cubic {
         let p = self.k / self.kc;
         let r = a.abs() / self.kc;
         // b = sqrt(p^3/27 + r^2/4) without overflow of p^3 or r^2.
-        let b = (p * (p / 27.0).sqrt()).hypot(0.5 * r);
-        let u = (0.5 * r + b).cbrt();
+        let b = crate::math::hypot(p * (p / 27.0).sqrt(), 0.5 * r);
+        let u = crate::math::cbrt(0.5 * r + b);
         let w = p / (3.0 * u);
         let x = r / (u * u + p / 3.0 + w * w);
         x.copysign(a)

@@ -5,6 +5,9 @@
 //! root's acceleration −g) and, where needed, a backward pass, as in Pinocchio's `rnea.hxx`.
 //! None allocates: every buffer lives in [`Data`].
 
+#[cfg(not(feature = "std"))]
+use num_traits::Float;
+
 use nalgebra::{DMatrix, DVector};
 
 use crate::data::{Data, check_out, check_vec};

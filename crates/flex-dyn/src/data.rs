@@ -1,5 +1,8 @@
 //! Preallocated workspace ([`Data`]) of the algorithms, and input checks.
 
+use alloc::vec;
+use alloc::vec::Vec;
+
 use nalgebra::{DMatrix, DVector};
 
 use crate::error::{DynError, Result};

@@ -1,5 +1,7 @@
 //! The error type of flex-dyn.
 
+use alloc::string::String;
+
 /// Every way a flex-dyn call can fail. Library code returns these instead of panicking.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DynError {

@@ -526,7 +526,7 @@ pub fn gravity_jacobian<'d>(
     let nv = model.nv();
     check_vec("q", q, nv)?;
     update_placements(model, data, q);
-    let mut unit = std::mem::take(&mut data.unit);
+    let mut unit = core::mem::take(&mut data.unit);
     let mut result = Ok(());
     for j in 0..nv {
         unit.fill(0.0);

@@ -28,6 +28,10 @@
 //! # Ok::<(), flex_dyn::DynError>(())
 //! ```
 
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
+
 mod algorithms;
 mod data;
 pub mod error;
@@ -35,6 +39,7 @@ mod high_order;
 mod model;
 pub mod samples;
 pub mod spatial;
+#[cfg(feature = "urdf")]
 mod urdf;
 
 pub use algorithms::{

@@ -5,6 +5,12 @@
 //! always has a smaller index (depth-first from the root). Joint `i` drives velocity
 //! coordinate `i − 1`. Body `i` is rigidly attached to joint `i`'s frame.
 
+use alloc::format;
+use alloc::string::String;
+use alloc::string::ToString;
+use alloc::vec;
+use alloc::vec::Vec;
+
 use crate::error::{DynError, Result};
 use crate::spatial::{Inertia, Mat3, Se3, Vec3};
 
@@ -158,7 +164,20 @@ impl PartialEq for Model {
     }
 }
 
-static NEXT_KINEMATICS_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+/// The next [`Model::kinematics_id`]. Targets without 64-bit atomics (e.g. Cortex-M) count
+/// with a pointer-sized atomic.
+#[cfg(target_has_atomic = "64")]
+static NEXT_KINEMATICS_ID: core::sync::atomic::AtomicU64 = core::sync::atomic::AtomicU64::new(1);
+#[cfg(not(target_has_atomic = "64"))]
+static NEXT_KINEMATICS_ID: core::sync::atomic::AtomicUsize =
+    core::sync::atomic::AtomicUsize::new(1);
+
+fn next_kinematics_id() -> u64 {
+    let id = NEXT_KINEMATICS_ID.fetch_add(1, core::sync::atomic::Ordering::Relaxed);
+    #[cfg(not(target_has_atomic = "64"))]
+    let id = id as u64;
+    id
+}
 
 /// The largest size, in bytes, of one dense `nv × nv` matrix of `f64` a model may need in
 /// its [`Data`](crate::Data) workspace (4 GiB); see the [`Model`] docs and [`MAX_NV`].
@@ -405,7 +424,7 @@ pub(crate) fn validate_inertia(link: &str, inertia: &Inertia) -> Result<()> {
 pub struct ModelBuilder {
     model: Model,
     /// The joint names already used (for the duplicate check in O(log n)).
-    names: std::collections::BTreeSet<String>,
+    names: alloc::collections::BTreeSet<String>,
 }
 
 impl ModelBuilder {
@@ -424,7 +443,7 @@ impl ModelBuilder {
                 frames: Vec::new(),
                 kinematics_id: 0,
             },
-            names: std::collections::BTreeSet::from(["universe".to_string()]),
+            names: alloc::collections::BTreeSet::from(["universe".to_string()]),
         }
     }
 
@@ -528,7 +547,7 @@ impl ModelBuilder {
         match self.model.inertias.get_mut(joint) {
             Some(i) => {
                 let sum = i.add(inertia);
-                let bad = std::iter::once(&sum.mass)
+                let bad = core::iter::once(&sum.mass)
                     .chain(sum.com.iter())
                     .chain(sum.inertia_com.iter())
                     .any(|x| !x.is_finite() || x.abs() > MAX_PARAMETER);
@@ -603,8 +622,7 @@ impl ModelBuilder {
     }
 
     pub(crate) fn finish(mut self) -> Model {
-        self.model.kinematics_id =
-            NEXT_KINEMATICS_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self.model.kinematics_id = next_kinematics_id();
         self.model
     }
 }

@@ -6,7 +6,13 @@
 //! - [`chain`]: an n-link spatial serial chain (SI), e.g. the 24-DoF `chain24` benchmark;
 //! - [`random_tree`]: a seeded random tree with revolute and prismatic joints (tests);
 //! - [`ur5`], [`panda`], [`panda_arm`], [`baxter`]: the bundled URDFs of `assets/urdf`
-//!   (from example-robot-data), SI.
+//!   (from example-robot-data), SI; these four need the `urdf` feature (on by default), the
+//!   URDF texts themselves ([`UR5_URDF`], …) are always there.
+
+use alloc::format;
+use alloc::vec::Vec;
+#[cfg(not(feature = "std"))]
+use num_traits::Float;
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -248,23 +254,27 @@ pub fn random_tree(n: usize, seed: u64) -> Model {
 }
 
 /// The UR5 arm (6 revolute joints) from the bundled URDF.
+#[cfg(feature = "urdf")]
 pub fn ur5() -> Result<Model> {
     Model::from_urdf_str(UR5_URDF)
 }
 
 /// The Franka Panda as loaded from the bundled URDF: 7 arm joints and 2 (independent) finger
 /// joints, 9 DoF — the `panda` of the benchmarks, comparable with Pinocchio.
+#[cfg(feature = "urdf")]
 pub fn panda() -> Result<Model> {
     Model::from_urdf_str(PANDA_URDF)
 }
 
 /// The 7-DoF Panda arm: the bundled URDF with both finger joints locked at 0 (merged as
 /// fixed joints), as used by the controller benchmarks and the `panda-elastic-fl` scenario.
+#[cfg(feature = "urdf")]
 pub fn panda_arm() -> Result<Model> {
     Model::from_urdf_str_locking(PANDA_URDF, &["panda_finger_joint1", "panda_finger_joint2"])
 }
 
 /// Baxter (19 DoF: head, two 7-DoF arms, two 2-finger grippers) from the bundled URDF.
+#[cfg(feature = "urdf")]
 pub fn baxter() -> Result<Model> {
     Model::from_urdf_str(BAXTER_URDF)
 }

@@ -5,6 +5,9 @@
 //! coordinates of frame *b* into frame *a* (`p_a = R p_b + t`). A spatial [`Inertia`] is stored
 //! as (mass, centre of mass, rotational inertia about the centre of mass), all in the body frame.
 
+#[cfg(not(feature = "std"))]
+use num_traits::Float;
+
 use nalgebra::{Matrix3, Vector3};
 
 /// 3-vector of `f64`.

@@ -11,13 +11,17 @@
 //!   [`VariableStiffnessPlant`];
 //! * module [`sink`]: where results go — the [`Sink`] trait, [`MemorySink`], [`NullSink`], [`TeeSink`];
 //! * module [`mcap_sink`]: [`McapSink`], the crash-tolerant MCAP writer of DESIGN §6, and the readers
-//!   [`read_mcap`] / [`read_mcap_lenient`];
+//!   [`read_mcap`] / [`read_mcap_lenient`] (feature `mcap`, on by default);
 //! * module [`error`]: [`SimError`].
+//!
+//! Features: `mcap` (default) — the MCAP writer and readers; `cli` (default, implies `mcap`) —
+//! clap and ctrlc, the dependencies of the `flex-sim` command, which needs it.
 
 #![warn(missing_docs)]
 
 pub mod error;
 pub mod laws;
+#[cfg(feature = "mcap")]
 pub mod mcap_sink;
 pub mod plants;
 pub mod rk4;
@@ -30,6 +34,7 @@ pub use laws::{
     AntagonisticLawController, BoxedTrajectory, HeldInput, LawController, SignalController,
     TrajectoryLog, VsLawController,
 };
+#[cfg(feature = "mcap")]
 pub use mcap_sink::{
     McapCompression, McapLog, McapOptions, McapSink, read_mcap, read_mcap_lenient,
 };

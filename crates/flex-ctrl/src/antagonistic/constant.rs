@@ -27,6 +27,10 @@
 //! Every `compute` here allocates nothing, never panics, rejects non-finite/mis-sized
 //! inputs and never returns NaN/inf.
 
+use alloc::borrow::ToOwned;
+use alloc::format;
+use alloc::vec;
+
 use flex_dyn::Model;
 use nalgebra::DVector;
 
@@ -91,7 +95,7 @@ impl ConstantAntagonisticDrives {
     ) -> Result<Self> {
         let pair = |p: (f64, f64)| {
             let mut v = vec![p.0; n];
-            v.extend(std::iter::repeat_n(p.1, n));
+            v.extend(core::iter::repeat_n(p.1, n));
             v
         };
         Self::new(2, &pair(k), &pair(b), &vec![d_q; n], &pair(d_theta))

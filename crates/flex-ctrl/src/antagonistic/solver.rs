@@ -22,6 +22,9 @@
 //!
 //! Everything here is allocation free.
 
+#[cfg(not(feature = "std"))]
+use num_traits::Float;
+
 use crate::error::{CtrlError, Result};
 use crate::transmission::{Transmission, TransmissionEval};
 

@@ -33,6 +33,9 @@
 //! Every `compute` here allocates nothing, never panics, rejects non-finite/mis-sized
 //! inputs and never returns NaN/inf.
 
+use alloc::vec;
+use alloc::vec::Vec;
+
 use flex_dyn::Model;
 use nalgebra::DVector;
 

@@ -3,7 +3,7 @@
 //! damping D_q, D_θ — all diagonal, one value per joint.
 //!
 //! From code ([`ElasticDrives::new`], [`ElasticDrives::uniform`]) or from a small TOML file
-//! kept beside a URDF ([`ElasticDrives::from_toml_str`]):
+//! kept beside a URDF ([`ElasticDrives::from_toml_str`], feature `toml`):
 //!
 //! ```toml
 //! # panda_drives.toml — SI: kg·m², N·m/rad, N·m·s/rad
@@ -20,10 +20,17 @@
 //! Validation: B > 0, K > 0, D ≥ 0, all finite, one value per joint; unknown keys and
 //! unknown joint names are errors.
 
-use std::collections::BTreeMap;
+#[cfg(feature = "toml")]
+use alloc::collections::BTreeMap;
+use alloc::format;
+#[cfg(feature = "toml")]
+use alloc::string::String;
+use alloc::vec;
+use alloc::vec::Vec;
 
 use flex_dyn::Model;
 use nalgebra::DVector;
+#[cfg(feature = "toml")]
 use serde::Deserialize;
 
 use crate::check::{check_params, check_size, getters};
@@ -39,6 +46,7 @@ pub struct ElasticDrives {
     d_theta: DVector<f64>,
 }
 
+#[cfg(feature = "toml")]
 #[derive(Debug, Deserialize, Default, Clone, Copy)]
 #[serde(deny_unknown_fields)]
 struct DriveEntry {
@@ -48,6 +56,7 @@ struct DriveEntry {
     motor_damping: Option<f64>,
 }
 
+#[cfg(feature = "toml")]
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct DriveFile {
@@ -103,7 +112,9 @@ impl ElasticDrives {
         Self::new(&vec![b; n], &vec![k; n], &vec![d_q; n], &vec![d_theta; n])
     }
 
-    /// Drives for `model` from TOML text (format in the module docs).
+    /// Drives for `model` from TOML text (format in the module docs). Needs the `toml`
+    /// feature (on by default).
+    #[cfg(feature = "toml")]
     pub fn from_toml_str(text: &str, model: &Model) -> Result<Self> {
         let file: DriveFile = toml::from_str(text).map_err(|e| CtrlError::InvalidParameter {
             what: format!("drive file: {}", e.message()),
@@ -148,7 +159,9 @@ impl ElasticDrives {
         Self::new(&b, &k, &dq, &dth)
     }
 
-    /// Drives for `model` from a TOML file (format in the module docs).
+    /// Drives for `model` from a TOML file (format in the module docs). Needs the `toml`
+    /// feature (on by default).
+    #[cfg(feature = "toml")]
     pub fn from_toml_file(path: impl AsRef<std::path::Path>, model: &Model) -> Result<Self> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|e| CtrlError::InvalidParameter {

@@ -3,6 +3,12 @@
 //! linearized error dynamics of feedback linearization (001 slides, "Feedback
 //! linearization").
 
+#[cfg(not(feature = "std"))]
+use num_traits::Float;
+
+use alloc::format;
+use alloc::vec;
+
 use nalgebra::DVector;
 
 use crate::check::{check_elements, check_size};

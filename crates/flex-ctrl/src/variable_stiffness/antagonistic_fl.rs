@@ -3,6 +3,9 @@
 //! "Actual Variable Stiffness Joint Implementations"): [`AntagonisticFl`] (derivation in
 //! the [module docs](super)).
 
+use alloc::vec;
+use alloc::vec::Vec;
+
 use flex_dyn::Model;
 use nalgebra::{DMatrix, DVector};
 

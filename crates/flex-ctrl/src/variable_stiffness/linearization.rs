@@ -3,6 +3,10 @@
 //! static feedback to q⁽⁴⁾ = v_q, k̈ = v_k with the outer loop of [`VsGains`] (derivation in
 //! the [module docs](super)).
 
+use alloc::format;
+use alloc::vec;
+use alloc::vec::Vec;
+
 use flex_dyn::{
     Data, Model, cholesky, crba, mass_solve_in_place, nonlinear_effects, rnea_derivatives,
     rnea_first_derivative,

@@ -3,6 +3,10 @@
 //! [`VsState`], the reference [`VsReference`] and the stiffness dynamics
 //! ([`StiffnessDynamics`]: k = τ_k with the dynamic extension, or k̈ = β + γτ_k).
 
+use alloc::format;
+use alloc::vec;
+use alloc::vec::Vec;
+
 use nalgebra::DVector;
 
 use super::devices::DeviceFunctions;
