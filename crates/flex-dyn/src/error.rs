@@ -1,5 +1,7 @@
 //! The error type of flex-dyn.
 
+use alloc::string::String;
+
 /// Every way a flex-dyn call can fail. Library code returns these instead of panicking.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DynError {
@@ -82,42 +84,44 @@ pub enum DynError {
 /// (so `source().and_then(|e| e.downcast_ref::<std::io::Error>())` works). Shared, so that the
 /// error enums stay `Clone`; two causes compare equal when their messages do.
 #[derive(Clone)]
-pub struct Cause(std::sync::Arc<dyn std::error::Error + Send + Sync + 'static>);
+pub struct Cause(alloc::sync::Arc<dyn core::error::Error + Send + Sync + 'static>);
 
 impl Cause {
     /// Wraps `error`.
-    pub fn new(error: impl std::error::Error + Send + Sync + 'static) -> Self {
-        Self(std::sync::Arc::new(error))
+    pub fn new(error: impl core::error::Error + Send + Sync + 'static) -> Self {
+        Self(alloc::sync::Arc::new(error))
     }
 
     /// The inner error, if it is an `E`.
-    pub fn downcast_ref<E: std::error::Error + 'static>(&self) -> Option<&E> {
+    pub fn downcast_ref<E: core::error::Error + 'static>(&self) -> Option<&E> {
         self.0.downcast_ref()
     }
 }
 
-impl std::ops::Deref for Cause {
-    type Target = dyn std::error::Error + Send + Sync + 'static;
+impl core::ops::Deref for Cause {
+    type Target = dyn core::error::Error + Send + Sync + 'static;
     fn deref(&self) -> &Self::Target {
         &*self.0
     }
 }
 
-impl std::fmt::Display for Cause {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        std::fmt::Display::fmt(&self.0, f)
+impl core::fmt::Display for Cause {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        core::fmt::Display::fmt(&self.0, f)
     }
 }
 
-impl std::fmt::Debug for Cause {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        std::fmt::Debug::fmt(&self.0, f)
+impl core::fmt::Debug for Cause {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        core::fmt::Debug::fmt(&self.0, f)
     }
 }
 
 impl PartialEq for Cause {
     fn eq(&self, other: &Self) -> bool {
-        std::sync::Arc::ptr_eq(&self.0, &other.0) || self.0.to_string() == other.0.to_string()
+        alloc::sync::Arc::ptr_eq(&self.0, &other.0)
+            || alloc::string::ToString::to_string(&self.0)
+                == alloc::string::ToString::to_string(&other.0)
     }
 }
 

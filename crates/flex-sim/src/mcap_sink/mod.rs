@@ -314,7 +314,7 @@ impl McapSink {
                 joint_states_schema(),
             ),
         };
-        let schema_bytes = serde_json::to_vec(&schema).map_err(|e| json_err(e))?;
+        let schema_bytes = serde_json::to_vec(&schema).map_err(json_err)?;
         let path = self.path.clone();
         let metadata = self.channel_metadata.clone();
         let writer = self.writer_mut()?;
@@ -393,7 +393,7 @@ impl Sink for McapSink {
         md.insert("scenario".into(), meta.scenario.clone());
         md.insert(
             "joint_names".into(),
-            serde_json::to_string(&meta.joint_names).map_err(|e| json_err(e))?,
+            serde_json::to_string(&meta.joint_names).map_err(json_err)?,
         );
         md.insert(
             "library".into(),
@@ -441,7 +441,7 @@ impl Sink for McapSink {
             Channel::Reference => serde_json::to_writer(&mut self.buf, &ReferenceOut(record)),
             _ => serde_json::to_writer(&mut self.buf, &SampleOut(record)),
         };
-        ser.map_err(|e| json_err(e))?;
+        ser.map_err(json_err)?;
         self.write_buf(record.channel.index(), ns)?;
 
         if joint_states {
@@ -452,7 +452,7 @@ impl Sink for McapSink {
                 q: record.q,
                 dq: (record.dq.len() == record.q.len()).then_some(record.dq),
             };
-            serde_json::to_writer(&mut self.buf, &msg).map_err(|e| json_err(e))?;
+            serde_json::to_writer(&mut self.buf, &msg).map_err(json_err)?;
             self.write_buf(SLOT_JOINT_STATES, ns)?;
         }
         self.maybe_flush()

@@ -182,10 +182,10 @@ fn read_impl(path: &Path, lenient: bool) -> Result<McapLog> {
             log.meta = meta_from(&ch.metadata);
         }
         if ch.topic == JOINT_STATES_TOPIC {
-            let js: JointStatesIn = serde_json::from_slice(&msg.data).map_err(|e| json_err(e))?;
+            let js: JointStatesIn = serde_json::from_slice(&msg.data).map_err(json_err)?;
             log.joint_states.push(js);
         } else if let Some(channel) = Channel::from_topic(&ch.topic) {
-            let s: SampleIn = serde_json::from_slice(&msg.data).map_err(|e| json_err(e))?;
+            let s: SampleIn = serde_json::from_slice(&msg.data).map_err(json_err)?;
             let rec = Record {
                 channel,
                 t: s.t,
