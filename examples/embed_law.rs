@@ -19,7 +19,10 @@ use flexjoint::sim::{ControlMode, ElasticPlant, HeldInput, Sim};
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let model = samples::panda_arm()?; // 7 joints, fingers locked
     let n = model.nv();
-    let drives = ElasticDrives::uniform(n, 0.5, 5000.0, 0.0, 0.0)?;
+    let drives = ElasticDrives::builder(n)
+        .motor_inertia(0.5)
+        .stiffness(5000.0)
+        .build()?;
     let home = [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8];
     let goal = [0.3, 0.0, -0.2, -1.6, 0.1, 2.0, 0.5];
 

@@ -529,7 +529,7 @@ stiffness = 2000.0
         fj.ElasticDrives.from_toml_string(text + "[joints.no_such_joint]\nstiffness = 1.0\n", arm)
     with pytest.raises(ValueError, match="TOML"):
         fj.ElasticDrives.from_toml_string("[default\n", arm)
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(FileNotFoundError, match="cannot read drive file .*missing.toml: "):
         fj.ElasticDrives.from_toml(tmp_path / "missing.toml", arm)
 
 

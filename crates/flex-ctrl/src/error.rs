@@ -87,7 +87,7 @@ pub enum CtrlError {
     /// A file's text (e.g. a TOML drive file) could not be parsed.
     #[error("cannot parse {what}: {reason}")]
     Parse {
-        /// What was parsed (e.g. `"drive file assets/drives/ur5.toml"`).
+        /// What was parsed (e.g. `"TOML drive file assets/drives/ur5.toml"`).
         what: String,
         /// The parser's message, with the line where known.
         reason: String,

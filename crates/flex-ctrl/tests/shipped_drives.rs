@@ -68,7 +68,7 @@ fn a_malformed_drives_file_names_the_line_and_keeps_the_parser_error() {
     let text = e.to_string();
     assert!(
         text.starts_with(&format!(
-            "cannot parse drive file {}: line 3",
+            "cannot parse TOML drive file {}: line 3",
             path.display()
         )),
         "{text}"

@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 
 use crate::convert::{Array, array1, scalar, scalar_or_vector, vector_any_len};
 use crate::dynamics::PyModel;
-use crate::errors::{OrRaise, read_file};
+use crate::errors::OrRaise;
 
 use super::*;
 
@@ -89,8 +89,10 @@ impl PyElasticDrives {
         path: std::path::PathBuf,
         model: &Bound<'_, PyModel>,
     ) -> PyResult<Self> {
-        let text = read_file(&path)?;
-        Self::from_toml_string(py, &text, model)
+        // Errors: `cannot read drive file PATH: …` (FileNotFoundError etc. by the io kind).
+        ElasticDrives::from_toml_file(&path, model.get().model())
+            .map(|inner| Self { inner })
+            .or_raise(py)
     }
 
     /// Drives for `model` from TOML text (see `from_toml`).

@@ -118,7 +118,7 @@ impl ElasticDrives {
     /// feature (on by default).
     #[cfg(feature = "toml")]
     pub fn from_toml_str(text: &str, model: &Model) -> Result<Self> {
-        Self::parse_toml(text, model, "drive file")
+        Self::parse_toml(text, model, "TOML drive file")
     }
 
     /// [`ElasticDrives::from_toml_str`], naming the text `what` in a parse error.
@@ -185,7 +185,7 @@ impl ElasticDrives {
             path: path.display().to_string(),
             source: Cause::new(e),
         })?;
-        Self::parse_toml(&text, model, &format!("drive file {}", path.display()))
+        Self::parse_toml(&text, model, &format!("TOML drive file {}", path.display()))
     }
 
     /// Number of joints.
