@@ -128,17 +128,26 @@ pub enum SimError {
 pub type Result<T> = core::result::Result<T, SimError>;
 
 impl SimError {
+    /// Errors that already carry the time (or need none: option, size, setup and interrupt
+    /// errors), which the `…_failed_at` wrappers leave unchanged.
+    fn passes_through(&self) -> bool {
+        matches!(
+            self,
+            SimError::ControllerFailed { .. }
+                | SimError::PlantFailed { .. }
+                | SimError::Diverged { .. }
+                | SimError::Interrupted { .. }
+                | SimError::DimensionMismatch { .. }
+                | SimError::InvalidOption { .. }
+                | SimError::InvalidSetup { .. }
+        )
+    }
+
     /// Attach the simulated time to a controller's error (once; option, size and interrupt
     /// errors pass through unchanged).
     pub fn controller_failed_at(t: f64, e: SimError) -> Self {
         match e {
-            SimError::ControllerFailed { .. }
-            | SimError::PlantFailed { .. }
-            | SimError::Diverged { .. }
-            | SimError::Interrupted { .. }
-            | SimError::DimensionMismatch { .. }
-            | SimError::InvalidOption { .. }
-            | SimError::InvalidSetup { .. } => e,
+            e if e.passes_through() => e,
             other => SimError::ControllerFailed {
                 t,
                 source: Box::new(other),
@@ -152,13 +161,7 @@ impl SimError {
     /// already-timed errors pass through unchanged.
     pub fn plant_failed_at(t: f64, what: &'static str, e: SimError) -> Self {
         match e {
-            SimError::ControllerFailed { .. }
-            | SimError::PlantFailed { .. }
-            | SimError::Diverged { .. }
-            | SimError::Interrupted { .. }
-            | SimError::DimensionMismatch { .. }
-            | SimError::InvalidOption { .. }
-            | SimError::InvalidSetup { .. } => e,
+            e if e.passes_through() => e,
             other if other.is_non_finite() => SimError::Diverged {
                 t,
                 what,
