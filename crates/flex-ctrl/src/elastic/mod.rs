@@ -13,6 +13,7 @@
 //! | [`gains`] | [`PdGains`], [`FlGains`] | (21), 001 "Feedback linearization" |
 //! | [`cancellation`] | [`GravityCancellation`] (12–13), [`CancellingPd`] (19–21) | Sects. 2–3 |
 //! | [`regulation`] | the motor-PD baselines: [`MotorPd`], [`PdConstantGravity`], [`PdOnlineGravity`], [`PdQuasiStatic`] | 001 "Regulation" |
+//! | [`single_joint`] | [`SingleJoint`]: one elastic joint without gravity, θ/τ and q/τ, PD with link/motor [`Sensors`], closed-loop poles | 001 "Single flexible joint example" |
 //! | [`tracking`] | [`FeedbackLinearization`], [`Feedforward`], [`LinearTracking`] | 001 "Trajectory tracking" |
 //!
 //! Every controller is built once (it owns its workspace) and its `compute` neither allocates
@@ -23,6 +24,7 @@ pub mod cancellation;
 pub mod drives;
 pub mod gains;
 pub mod regulation;
+pub mod single_joint;
 pub mod state;
 pub mod tracking;
 
@@ -31,6 +33,9 @@ pub use drives::{ElasticDrives, ElasticDrivesBuilder};
 pub use gains::{FlGains, PdGains};
 pub use regulation::{
     MotorPd, PdConstantGravity, PdOnlineGravity, PdQuasiStatic, QuasiStaticOptions,
+};
+pub use single_joint::{
+    Sensors, SingleJoint, SingleJointClosedLoop, SingleJointPd, TransferFunction, polynomial_roots,
 };
 pub use state::ElasticState;
 pub use tracking::{
