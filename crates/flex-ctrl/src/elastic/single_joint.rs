@@ -492,16 +492,18 @@ impl SingleJointPd {
 /// The roots of the real polynomial `coeffs` (highest power first), with multiplicity;
 /// used for the poles of the 001 slides' "Single flexible joint example".
 ///
-/// Trailing zero coefficients give exact roots at 0 (listed last before sorting); the rest
+/// Leading zero coefficients are dropped (the degree is that of the first nonzero one).
+/// Trailing zero coefficients give exact roots at 0; the rest
 /// are the eigenvalues of the companion matrix of the polynomial rescaled to s = ω σ with
 /// ω = max_i |a_i/a₀|^(1/i) (so that the companion entries are ≤ 1), computed by nalgebra's
-/// real Schur decomposition, then polished by up to four Newton steps on the original
-/// polynomial (a step is kept only if it lowers |p|). Sorted by decreasing real part, then
+/// real Schur decomposition (should it stall, on the polynomial shifted by 0.125 ω, then by
+/// −0.3125 ω), then polished by up to four Newton steps on the original polynomial (a step
+/// is kept only if it lowers |p|). Sorted by decreasing real part, then
 /// decreasing imaginary part.
 ///
 /// # Errors
 /// * [`CtrlError::NonFinite`] if a coefficient or a computed root is not finite;
-/// * [`CtrlError::InvalidParameter`] if the leading coefficient is 0 or `coeffs` is empty;
+/// * [`CtrlError::InvalidParameter`] if every coefficient is 0 or `coeffs` is empty;
 /// * [`CtrlError::NoConvergence`] if the Schur iteration does not converge.
 pub fn polynomial_roots(coeffs: &[f64]) -> Result<Vec<Complex<f64>>> {
     if coeffs.iter().any(|v| !v.is_finite()) {
@@ -509,12 +511,14 @@ pub fn polynomial_roots(coeffs: &[f64]) -> Result<Vec<Complex<f64>>> {
             what: "polynomial coefficients",
         });
     }
+    let leading_zeros = coeffs.iter().take_while(|v| **v == 0.0).count();
+    let coeffs = coeffs.get(leading_zeros..).unwrap_or_default();
     let lead = coeffs.first().copied().unwrap_or(0.0);
     check_param(
-        "leading polynomial coefficient",
+        "polynomial",
         lead,
         lead != 0.0,
-        "must be nonzero (and the polynomial non-empty)",
+        "must have a nonzero coefficient",
     )?;
     let zeros_at_origin = coeffs.iter().rev().take_while(|v| **v == 0.0).count();
     let core = coeffs
@@ -530,29 +534,31 @@ pub fn polynomial_roots(coeffs: &[f64]) -> Result<Vec<Complex<f64>>> {
             .zip(1_i32..)
             .map(|(a, i)| a.abs().powf(1.0 / f64::from(i)))
             .fold(0.0_f64, f64::max);
-        // Companion matrix of σⁿ + Σ c_i σⁿ⁻ⁱ, c_i = (a_i/a₀)/ωⁱ.
-        let mut companion = DMatrix::<f64>::zeros(n, n);
+        // Scaled monic coefficients c_i = (a_i/a₀)/ωⁱ of σⁿ + Σ c_i σⁿ⁻ⁱ.
+        let mut scaled = Vec::with_capacity(n);
         let mut scale = 1.0_f64;
-        for (j, a) in monic.iter().enumerate() {
+        for a in &monic {
             scale *= omega;
-            if let Some(e) = companion.get_mut((0, j)) {
-                *e = -a / scale;
-            }
+            scaled.push(a / scale);
         }
-        for i in 1..n {
-            if let Some(e) = companion.get_mut((i, i - 1)) {
-                *e = 1.0;
-            }
-        }
+        // The unshifted companion matrix first; if the Schur iteration stalls (it can on
+        // polynomials with roots symmetric about the imaginary axis, e.g. even ones), the
+        // roots of the polynomial shifted by h (σ = τ + h), which breaks the symmetry.
         let max_iterations = 200 * n;
-        let schur = Schur::try_new(companion, f64::EPSILON, max_iterations).ok_or(
-            CtrlError::NoConvergence {
-                iterations: max_iterations,
-                residual: f64::INFINITY,
-            },
-        )?;
-        for sigma in schur.complex_eigenvalues().iter() {
-            roots.push(polish(&monic, sigma * omega));
+        let mut found = None;
+        for h in [0.0, 0.125, -0.3125] {
+            let shifted = taylor_shift(&scaled, h);
+            if let Some(schur) = Schur::try_new(companion(&shifted), f64::EPSILON, max_iterations) {
+                found = Some((schur, h));
+                break;
+            }
+        }
+        let (schur, h) = found.ok_or(CtrlError::NoConvergence {
+            iterations: max_iterations,
+            residual: f64::INFINITY,
+        })?;
+        for tau in schur.complex_eigenvalues().iter() {
+            roots.push(polish(&monic, (tau + h) * omega));
         }
     }
     roots.extend(core::iter::repeat_n(
@@ -569,6 +575,47 @@ pub fn polynomial_roots(coeffs: &[f64]) -> Result<Vec<Complex<f64>>> {
     }
     roots.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
     Ok(roots)
+}
+
+/// The companion matrix of the monic σⁿ + Σ c_i σⁿ⁻ⁱ: first row −c, ones below the diagonal.
+fn companion(c: &[f64]) -> DMatrix<f64> {
+    let n = c.len();
+    let mut m = DMatrix::<f64>::zeros(n, n);
+    for (j, a) in c.iter().enumerate() {
+        if let Some(e) = m.get_mut((0, j)) {
+            *e = -a;
+        }
+    }
+    for i in 1..n {
+        if let Some(e) = m.get_mut((i, i - 1)) {
+            *e = 1.0;
+        }
+    }
+    m
+}
+
+/// The monic coefficients of p(τ + h), p the monic σⁿ + Σ c_i σⁿ⁻ⁱ (repeated synthetic
+/// division).
+fn taylor_shift(c: &[f64], h: f64) -> Vec<f64> {
+    // Full coefficient list, highest power first, leading 1.
+    let mut a: Vec<f64> = core::iter::once(1.0).chain(c.iter().copied()).collect();
+    if h == 0.0 {
+        a.remove(0);
+        return a;
+    }
+    let n = a.len();
+    for k in (1..n).rev() {
+        // One synthetic-division pass over a[0..=k]: afterwards a[k] is the next Taylor
+        // coefficient (from the constant term up).
+        for i in 1..=k {
+            let prev = a.get(i - 1).copied().unwrap_or(0.0);
+            if let Some(e) = a.get_mut(i) {
+                *e += h * prev;
+            }
+        }
+    }
+    a.remove(0);
+    a
 }
 
 /// Up to four Newton steps on the monic polynomial sⁿ + Σ monic_i sⁿ⁻ⁱ from `z`, each kept
