@@ -59,6 +59,7 @@ from ._flexjoint import (
     Simulation,
     run_setup,
     simulate,
+    single_joint_poles,
     solve_antagonistic,
     solve_antagonistic_full,
     solve_deformation,
@@ -76,6 +77,7 @@ __all__ = [
     "solve_deformation",
     "antagonistic_rates",
     "AntagonisticNewton",
+    "single_joint_poles",
     # reference trajectories
     "Reference",
     # controllers

@@ -8,7 +8,7 @@ URDF robots, N·mm for ``Model.single_link``).
 """
 
 from os import PathLike
-from typing import Any, TypeAlias, final, overload
+from typing import Any, Literal, TypeAlias, final, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -29,6 +29,7 @@ __all__ = [
     "solve_deformation",
     "antagonistic_rates",
     "AntagonisticNewton",
+    "single_joint_poles",
     "Reference",
     "ElasticDrives",
     "GravityCancellation",
@@ -439,6 +440,28 @@ def solve_deformation(t: _Transmission, a: float, guess: float = 0.0) -> float:
     Closed form for ``Linear`` and ``Cubic`` (the real root after eq. (29)), safeguarded
     Newton from ``guess`` otherwise. ``NoConvergenceError`` if ``a`` is outside the range of
     tau_e.
+    """
+
+def single_joint_poles(
+    m: float,
+    b: float,
+    k: float,
+    sensors: Literal["link_link", "motor_link", "link_motor", "motor_motor"],
+    kp: float,
+    kd: float,
+    d_spring: float = 0.0,
+    f_q: float = 0.0,
+    f_theta: float = 0.0,
+) -> list[complex]:
+    """The four closed-loop poles of the single elastic joint (001 slides, "Single flexible
+    joint example") under ``tau = kp (q_d - y_p) - kd y_v``.
+
+    ``sensors`` names the position sensor, then the velocity sensor (``"link_motor"``: link
+    position, motor velocity). Poles sorted by decreasing real part. Without dissipation
+    ``"link_motor"`` is stable iff ``kd > 0`` and ``0 < kp < k``; ``"motor_motor"`` iff
+    ``kp > 0`` and ``kd > 0``; ``"link_link"`` and ``"motor_link"`` never. ``ValueError``
+    for an unknown ``sensors``, ``m``, ``b``, ``k`` not finite and > 0, a negative or
+    non-finite damping, or non-finite gains.
     """
 
 def antagonistic_rates(

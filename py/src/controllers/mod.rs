@@ -250,6 +250,7 @@ mod devices;
 mod drives;
 pub(crate) mod elastic;
 pub(crate) mod flexible;
+mod single_joint;
 mod variable_stiffness;
 
 use devices::*;
@@ -281,5 +282,6 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMiglioreQuadratic>()?;
     m.add_class::<PyVsaCubicPolynomial>()?;
     m.add_class::<PyAntagonisticFl>()?;
+    m.add_function(wrap_pyfunction!(single_joint::single_joint_poles, m)?)?;
     Ok(())
 }
