@@ -339,9 +339,7 @@ impl SingleJoint {
                 got,
             })?;
         Ok(SingleJointClosedLoop {
-            sensors,
-            kp,
-            kd,
+            law: SingleJointPd { sensors, kp, kd },
             coefficients,
             poles,
         })
@@ -352,30 +350,16 @@ impl SingleJoint {
 /// example"): the characteristic polynomial and its poles.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SingleJointClosedLoop {
-    sensors: Sensors,
-    kp: f64,
-    kd: f64,
+    law: SingleJointPd,
     coefficients: [f64; 5],
     poles: [Complex<f64>; 4],
 }
 
 impl SingleJointClosedLoop {
-    /// The sensor combination.
+    /// The PD law of this loop (its sensors and gains).
     #[must_use]
-    pub fn sensors(&self) -> Sensors {
-        self.sensors
-    }
-
-    /// The proportional gain K_P.
-    #[must_use]
-    pub fn kp(&self) -> f64 {
-        self.kp
-    }
-
-    /// The derivative gain K_D.
-    #[must_use]
-    pub fn kd(&self) -> f64 {
-        self.kd
+    pub fn law(&self) -> &SingleJointPd {
+        &self.law
     }
 
     /// The characteristic polynomial, highest power first (see
