@@ -565,11 +565,13 @@ class Reference:
 
 @final
 class ElasticDrives:
-    """Per-joint drive parameters of model (1-2): B, K, D_q, D_theta (all diagonal).
+    """Per-joint drive parameters of model (1-2): B, K, D_q, D_theta, and the spring damping
+    D of the 001 slides (all diagonal).
 
     Each argument is a scalar or a 1-D array; scalars are repeated to the length of the array
-    arguments (all scalars: one joint). ``d_q``, ``d_theta`` default to 0. B > 0, K > 0,
-    D >= 0, all finite (else ``ValueError``).
+    arguments (all scalars: one joint). ``d_q``, ``d_theta``, ``d_spring`` default to 0.
+    B > 0, K > 0, D >= 0, all finite (else ``ValueError``). With ``d_spring`` the links
+    get D (q' - theta') and the motors D (theta' - q').
     """
 
     def __new__(
@@ -578,10 +580,16 @@ class ElasticDrives:
         k: _Param,
         d_q: _Param | None = None,
         d_theta: _Param | None = None,
+        d_spring: _Param | None = None,
     ) -> ElasticDrives: ...
     @staticmethod
     def uniform(
-        n: int, b: float, k: float, d_q: float = 0.0, d_theta: float = 0.0
+        n: int,
+        b: float,
+        k: float,
+        d_q: float = 0.0,
+        d_theta: float = 0.0,
+        d_spring: float = 0.0,
     ) -> ElasticDrives:
         """The same drive on each of ``n`` joints."""
     @staticmethod
@@ -589,7 +597,8 @@ class ElasticDrives:
         """Drives for ``model`` from a TOML file.
 
         Format: a ``[default]`` table and ``[joints.NAME]`` overrides with keys
-        ``motor_inertia``, ``stiffness``, ``link_damping``, ``motor_damping``. Unknown keys or
+        ``motor_inertia``, ``stiffness``, ``link_damping``, ``motor_damping``,
+        ``spring_damping``. Unknown keys or
         joint names → ``ValueError``; an unreadable file → ``OSError``.
         """
     @staticmethod
@@ -611,6 +620,9 @@ class ElasticDrives:
     @property
     def motor_damping(self) -> _Vector:
         """Motor damping D_theta (nv,)."""
+    @property
+    def spring_damping(self) -> _Vector:
+        """Spring damping D (nv,)."""
 
 @final
 class GravityCancellation:

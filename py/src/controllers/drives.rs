@@ -30,19 +30,21 @@ impl PyElasticDrives {
     /// Drives from per-joint values (each a scalar or a 1-D array; scalars are repeated to
     /// the length of the array arguments, all scalars give one joint).
     #[new]
-    #[pyo3(signature = (b, k, d_q = None, d_theta = None))]
+    #[pyo3(signature = (b, k, d_q = None, d_theta = None, d_spring = None))]
     fn new(
         py: Python<'_>,
         b: &Bound<'_, PyAny>,
         k: &Bound<'_, PyAny>,
         d_q: Option<&Bound<'_, PyAny>>,
         d_theta: Option<&Bound<'_, PyAny>>,
+        d_spring: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let args = [
             ("b", Some(b)),
             ("k", Some(k)),
             ("d_q", d_q),
             ("d_theta", d_theta),
+            ("d_spring", d_spring),
         ];
         let mut n = None;
         for (what, obj) in args {
@@ -62,22 +64,33 @@ impl PyElasticDrives {
             }
         }
         let n = n.unwrap_or(1);
-        let [b, k, d_q, d_theta] = [
+        let [b, k, d_q, d_theta, d_spring] = [
             scalar_or_vector(b, "b", n)?,
             scalar_or_vector(k, "k", n)?,
             optional_param(d_q, "d_q", n)?,
             optional_param(d_theta, "d_theta", n)?,
+            optional_param(d_spring, "d_spring", n)?,
         ];
         ElasticDrives::new(&b, &k, &d_q, &d_theta)
+            .and_then(|d| d.with_spring_damping(&d_spring))
             .map(|inner| Self { inner })
             .or_raise(py)
     }
 
     /// The same drive on each of `n` joints.
     #[staticmethod]
-    #[pyo3(signature = (n, b, k, d_q = 0.0, d_theta = 0.0))]
-    fn uniform(py: Python<'_>, n: usize, b: f64, k: f64, d_q: f64, d_theta: f64) -> PyResult<Self> {
+    #[pyo3(signature = (n, b, k, d_q = 0.0, d_theta = 0.0, d_spring = 0.0))]
+    fn uniform(
+        py: Python<'_>,
+        n: usize,
+        b: f64,
+        k: f64,
+        d_q: f64,
+        d_theta: f64,
+        d_spring: f64,
+    ) -> PyResult<Self> {
         ElasticDrives::uniform(n, b, k, d_q, d_theta)
+            .and_then(|d| d.with_spring_damping(&vec![d_spring; n]))
             .map(|inner| Self { inner })
             .or_raise(py)
     }
@@ -137,14 +150,21 @@ impl PyElasticDrives {
         array1(py, self.inner.motor_damping().as_slice())
     }
 
+    /// Spring damping D (nv,): D (q' - theta') on the links, D (theta' - q') on the motors.
+    #[getter]
+    fn spring_damping<'py>(&self, py: Python<'py>) -> Array<'py> {
+        array1(py, self.inner.spring_damping().as_slice())
+    }
+
     fn __repr__(&self) -> String {
         let d = &self.inner;
         format!(
-            "ElasticDrives(b={:?}, k={:?}, d_q={:?}, d_theta={:?})",
+            "ElasticDrives(b={:?}, k={:?}, d_q={:?}, d_theta={:?}, d_spring={:?})",
             d.motor_inertia().as_slice(),
             d.stiffness().as_slice(),
             d.link_damping().as_slice(),
-            d.motor_damping().as_slice()
+            d.motor_damping().as_slice(),
+            d.spring_damping().as_slice()
         )
     }
 }

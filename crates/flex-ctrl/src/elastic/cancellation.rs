@@ -21,6 +21,16 @@ use crate::error::Result;
 /// comes from the link equation (1) at the measured state. With matched initial conditions
 /// (14), the link motion q(t) equals that of the same robot without gravity under τ₀.
 /// ġ, g̈ come from the O(n) gravity recursion of flex-dyn.
+///
+/// **Spring damping.** The paper derives (13) without dissipative terms (its footnote 1).
+/// With the spring damping D of the 001 slides ([`ElasticDrives::spring_damping`]) the law
+/// uses q̈ of the damped link equation and the motor-side term (D_θ + D)K⁻¹ġ in place of
+/// D_θK⁻¹ġ, which makes the motor equation of θ̃ = θ − K⁻¹g(q) exactly gravity-free; the
+/// link equation keeps the residual torque D K⁻¹ ġ(q) (D(q̇ − θ̇) = D(q̇ − θ̃̇) − DK⁻¹ġ),
+/// which no static feedback can remove (τ does not enter the link equation). So the
+/// cancellation is exact only for D = 0; with D ≠ 0 q(t) departs from the gravity-free twin
+/// by an amount that grows with D/K and the speed of the motion (measured in the README,
+/// section "Joint-torque feedback").
 #[derive(Debug, Clone)]
 pub struct GravityCancellation {
     robot: ElasticRobot,
@@ -74,14 +84,21 @@ impl GravityCancellation {
             )
             .zip(
                 d.stiffness().as_slice().iter().zip(
-                    d.motor_inertia()
-                        .as_slice()
-                        .iter()
-                        .zip(d.motor_damping().as_slice().iter()),
+                    d.motor_inertia().as_slice().iter().zip(
+                        d.motor_damping()
+                            .as_slice()
+                            .iter()
+                            .zip(d.spring_damping().as_slice().iter()),
+                    ),
                 ),
             )
         {
-            *out = g + dth / k * dg + b / k * ddg;
+            let (dth, ds) = dth;
+            *out = if *ds == 0.0 {
+                g + dth / k * dg + b / k * ddg
+            } else {
+                g + (dth + ds) / k * dg + b / k * ddg
+            };
         }
         check_output("gravity-cancelling torque", &self.tau_g)
     }

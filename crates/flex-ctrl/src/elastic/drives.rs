@@ -1,6 +1,17 @@
 //! Per-joint drive parameters of a robot with elastic joints (model (1–2) of
 //! 000_daacad520e10b47d.txt): motor inertia B, joint stiffness K, link and motor viscous
-//! damping D_q, D_θ — all diagonal, one value per joint.
+//! damping D_q, D_θ (the 001 slides' F_q, F_θ) and the spring damping D of the 001 slides
+//! ("Dynamic Modeling", dissipative terms; "Full-state feedback") — all diagonal, one value
+//! per joint. With the spring damping the model reads
+//!
+//! ```text
+//! M(q)q̈ + c + g + D_q q̇ + D(q̇ − θ̇) + K(q − θ) = 0
+//! B θ̈ + D_θ θ̇ + D(θ̇ − q̇) + K(θ − q) = τ
+//! ```
+//!
+//! and the joint torque a torque sensor measures is τ_J = K(θ − q) (so that the motor
+//! equation is B θ̈ + D_θ θ̇ + τ_J + D K⁻¹ τ̇_J = τ). D defaults to 0, the model (1–2) of the
+//! paper.
 //!
 //! From code ([`ElasticDrives::new`], [`ElasticDrives::uniform`]) or from a small TOML file
 //! kept beside a URDF ([`ElasticDrives::from_toml_str`], feature `toml`):
@@ -12,6 +23,7 @@
 //! stiffness = 5000.0        # K
 //! link_damping = 0.0        # D_q   (optional, default 0)
 //! motor_damping = 0.0       # D_θ   (optional, default 0)
+//! spring_damping = 0.0      # D     (optional, default 0), N·m·s/rad
 //!
 //! [joints.panda_joint7]     # per-joint overrides, by URDF joint name
 //! stiffness = 2000.0
@@ -46,6 +58,7 @@ pub struct ElasticDrives {
     k: DVector<f64>,
     d_q: DVector<f64>,
     d_theta: DVector<f64>,
+    d_spring: DVector<f64>,
 }
 
 #[cfg(feature = "toml")]
@@ -56,6 +69,7 @@ struct DriveEntry {
     stiffness: Option<f64>,
     link_damping: Option<f64>,
     motor_damping: Option<f64>,
+    spring_damping: Option<f64>,
 }
 
 #[cfg(feature = "toml")]
@@ -70,7 +84,8 @@ struct DriveFile {
 
 impl ElasticDrives {
     /// Drives from per-joint values: motor inertias `b` (B > 0), stiffnesses `k` (K > 0), link
-    /// damping `d_q` and motor damping `d_theta` (≥ 0). All of the same length.
+    /// damping `d_q` and motor damping `d_theta` (≥ 0). All of the same length. No spring
+    /// damping (D = 0; add it with [`ElasticDrives::with_spring_damping`] or the builder).
     pub fn new(b: &[f64], k: &[f64], d_q: &[f64], d_theta: &[f64]) -> Result<Self> {
         let n = b.len();
         check_params("B", b, n, true)?;
@@ -82,7 +97,49 @@ impl ElasticDrives {
             k: DVector::from_column_slice(k),
             d_q: DVector::from_column_slice(d_q),
             d_theta: DVector::from_column_slice(d_theta),
+            d_spring: DVector::zeros(n),
         })
+    }
+
+    /// The same drives with the spring damping D (≥ 0, one per joint) of the 001 slides:
+    /// D(q̇ − θ̇) on the links, D(θ̇ − q̇) on the motors (module docs).
+    ///
+    /// # Errors
+    /// [`CtrlError::DimensionMismatch`] or [`CtrlError::InvalidParameter`] (negative or
+    /// non-finite D).
+    pub fn with_spring_damping(mut self, d: &[f64]) -> Result<Self> {
+        check_params("D (spring damping)", d, self.len(), false)?;
+        self.d_spring = DVector::from_column_slice(d);
+        Ok(self)
+    }
+
+    /// The same drives with the motor inertias replaced by `b` (> 0, one per joint): the
+    /// robot whose apparent motor inertia is B_θ (001 "Full-state feedback").
+    ///
+    /// # Errors
+    /// [`CtrlError::DimensionMismatch`] or [`CtrlError::InvalidParameter`].
+    pub fn with_motor_inertia(mut self, b: &[f64]) -> Result<Self> {
+        check_params("B", b, self.len(), true)?;
+        self.b = DVector::from_column_slice(b);
+        Ok(self)
+    }
+
+    /// Whether some joint has a spring damping D ≠ 0 (false: the model (1–2) of the paper).
+    pub fn has_spring_damping(&self) -> bool {
+        self.d_spring.iter().any(|d| *d != 0.0)
+    }
+
+    /// `Ok` if no joint has spring damping; otherwise [`CtrlError::InvalidParameter`] naming
+    /// the first damped joint, `law` and why (`reason`), for the laws derived for D = 0.
+    pub(crate) fn require_no_spring_damping(&self, reason: &'static str) -> Result<()> {
+        match self.d_spring.iter().enumerate().find(|(_, d)| **d != 0.0) {
+            None => Ok(()),
+            Some((j, d)) => Err(CtrlError::InvalidParameter {
+                what: format!("spring damping D of joint {j}"),
+                value: *d,
+                reason,
+            }),
+        }
     }
 
     /// Named-parameter construction (no positional B/K swap):
@@ -106,6 +163,7 @@ impl ElasticDrives {
             k: None,
             d_q: None,
             d_theta: None,
+            d_spring: None,
         }
     }
 
@@ -146,8 +204,13 @@ impl ElasticDrives {
             });
         }
         let n = names.len();
-        let (mut b, mut k, mut dq, mut dth) =
-            (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let (mut b, mut k, mut dq, mut dth, mut ds) = (
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+        );
         for (i, name) in names.iter().enumerate() {
             let own = file.joints.get(name).copied().unwrap_or_default();
             let d = file.default;
@@ -156,9 +219,13 @@ impl ElasticDrives {
                 value: f64::NAN,
                 reason: "missing (give it under [default] or [joints.NAME])",
             };
-            let (Some(bi), Some(ki), Some(di), Some(ti)) =
-                (b.get_mut(i), k.get_mut(i), dq.get_mut(i), dth.get_mut(i))
-            else {
+            let (Some(bi), Some(ki), Some(di), Some(ti), Some(si)) = (
+                b.get_mut(i),
+                k.get_mut(i),
+                dq.get_mut(i),
+                dth.get_mut(i),
+                ds.get_mut(i),
+            ) else {
                 continue;
             };
             *bi = own
@@ -171,8 +238,9 @@ impl ElasticDrives {
                 .ok_or_else(|| missing("stiffness"))?;
             *di = own.link_damping.or(d.link_damping).unwrap_or(0.0);
             *ti = own.motor_damping.or(d.motor_damping).unwrap_or(0.0);
+            *si = own.spring_damping.or(d.spring_damping).unwrap_or(0.0);
         }
-        Self::new(&b, &k, &dq, &dth)
+        Self::new(&b, &k, &dq, &dth)?.with_spring_damping(&ds)
     }
 
     /// Drives for `model` from a TOML file (format in the module docs). Needs the `toml`
@@ -207,6 +275,8 @@ impl ElasticDrives {
         pub fn link_damping -> DVector<f64> = d_q;
         /// Motor-side viscous damping D_θ (diagonal).
         pub fn motor_damping -> DVector<f64> = d_theta;
+        /// Spring damping D (diagonal): D(q̇ − θ̇) on the links, D(θ̇ − q̇) on the motors.
+        pub fn spring_damping -> DVector<f64> = d_spring;
     }
 
     /// Check that these drives fit `model` (one per joint).
@@ -217,7 +287,7 @@ impl ElasticDrives {
 
 /// Named-parameter builder of [`ElasticDrives`] (from [`ElasticDrives::builder`]): each
 /// parameter as one value for every joint or, with the `_per_joint` setters, one per joint.
-/// B and K are required; D_q and D_θ default to 0.
+/// B and K are required; D_q, D_θ and the spring damping D default to 0.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ElasticDrivesBuilder {
     n: usize,
@@ -225,6 +295,7 @@ pub struct ElasticDrivesBuilder {
     k: Option<Vec<f64>>,
     d_q: Option<Vec<f64>>,
     d_theta: Option<Vec<f64>>,
+    d_spring: Option<Vec<f64>>,
 }
 
 impl ElasticDrivesBuilder {
@@ -284,6 +355,20 @@ impl ElasticDrivesBuilder {
         self
     }
 
+    /// Spring damping D (≥ 0) on every joint (module docs).
+    #[must_use]
+    pub fn spring_damping(mut self, d: f64) -> Self {
+        self.d_spring = Some(vec![d; self.n]);
+        self
+    }
+
+    /// Spring damping D, one per joint.
+    #[must_use]
+    pub fn spring_damping_per_joint(mut self, d: &[f64]) -> Self {
+        self.d_spring = Some(d.to_vec());
+        self
+    }
+
     /// The drives.
     ///
     /// # Errors
@@ -304,6 +389,7 @@ impl ElasticDrivesBuilder {
             &k,
             &self.d_q.unwrap_or_else(zeros),
             &self.d_theta.unwrap_or_else(zeros),
-        )
+        )?
+        .with_spring_damping(&self.d_spring.unwrap_or_else(zeros))
     }
 }

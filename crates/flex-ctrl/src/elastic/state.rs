@@ -8,7 +8,7 @@ use flex_dyn::{
 };
 use nalgebra::DVector;
 
-use crate::check::{at, check_input, check_output, split_blocks};
+use crate::check::{at, check_input, check_output, izip, split_blocks};
 use crate::elastic::drives::ElasticDrives;
 #[cfg(doc)]
 use crate::error::CtrlError;
@@ -200,20 +200,24 @@ impl LinkWork {
         }
     }
 
-    /// q̈ = M⁻¹(K(θ − q) − c − g − D_q q̇), the link equation (1) solved for q̈ (through
-    /// [`link_acceleration`] with τ_link = K(q − θ)); leaves the Cholesky factor of M(q) in
-    /// `data.chol`.
+    /// q̈ = M⁻¹(K(θ − q) + D(θ̇ − q̇) − c − g − D_q q̇), the link equation (1) (with the
+    /// spring damping D of the 001 slides) solved for q̈ (through [`link_acceleration`] with
+    /// τ_link = K(q − θ) + D(q̇ − θ̇)); leaves the Cholesky factor of M(q) in `data.chol`.
     pub fn link_acceleration(&mut self, robot: &ElasticRobot, s: &ElasticState<'_>) -> Result<()> {
         let (model, drives) = (&robot.model, &robot.drives);
-        for (((t, k), q), th) in self
-            .tau_link
-            .as_mut_slice()
-            .iter_mut()
-            .zip(drives.stiffness().as_slice().iter())
-            .zip(s.q)
-            .zip(s.theta)
-        {
+        for (t, (k, ds), (q, th), (v, w)) in izip!(
+            self.tau_link.as_mut_slice().iter_mut(),
+            izip!(
+                drives.stiffness().as_slice().iter(),
+                drives.spring_damping().as_slice().iter()
+            ),
+            izip!(s.q, s.theta),
+            izip!(s.dq, s.dtheta)
+        ) {
             *t = k * (q - th);
+            if *ds != 0.0 {
+                *t += ds * (v - w);
+            }
         }
         link_acceleration(
             model,
@@ -226,7 +230,9 @@ impl LinkWork {
         )
     }
 
-    /// q⁽³⁾ = M⁻¹(K(θ̇ − q̇) − D_q q̈ − [Ṁq̈ + ṅ]) from the time derivative of (1), where
+    /// q⁽³⁾ = M⁻¹(K(θ̇ − q̇) − D_q q̈ − [Ṁq̈ + ṅ]) from the time derivative of (1) without
+    /// spring damping (with D ≠ 0 q⁽³⁾ depends on θ̈, hence on τ; the laws calling this reject
+    /// such drives), where
     /// Ṁq̈ + ṅ = τ̇_rnea(q, q̇, q̈, 0) (one first-order high-order RNEA pass). Call
     /// [`Self::link_acceleration`] first. Overwrites `data.tau` with τ_rnea(q, q̇, q̈).
     pub fn link_jerk(&mut self, robot: &ElasticRobot, s: &ElasticState<'_>) -> Result<()> {

@@ -65,7 +65,18 @@ pub struct FeedbackLinearization {
 
 impl FeedbackLinearization {
     /// Build the law.
+    ///
+    /// # Errors
+    /// Sizes that do not fit, and [`crate::CtrlError::InvalidParameter`] for drives with spring
+    /// damping D ≠ 0: with D the relative degree drops from 4 to 3 (τ enters q⁽³⁾ through
+    /// D(θ̈ − q̈)) and only an input–output linearization with internal dynamics exists (001
+    /// slides, "Feedback linearization"), which this law does not implement.
     pub fn new(model: &Model, drives: &ElasticDrives, gains: &FlGains) -> Result<Self> {
+        drives.require_no_spring_damping(
+            "feedback linearization (relative degree 4) is derived for D = 0; with spring \
+             damping the relative degree is 3 (001 slides) — use LinearTracking or \
+             TorqueTracking, whose feedforward integrates the internal dynamics",
+        )?;
         let robot = ElasticRobot::new(model, drives)?;
         let n = model.nv();
         check_size("gains", n, gains.gains()[0].len())?;
@@ -193,7 +204,17 @@ pub struct FeedforwardOutput<'a> {
 
 impl Feedforward {
     /// Build the feedforward for `model` with `drives`.
+    ///
+    /// # Errors
+    /// Sizes that do not fit, and [`crate::CtrlError::InvalidParameter`] for drives with spring
+    /// damping D ≠ 0: then θ_d is no longer an algebraic function of q_d … q_d⁽⁴⁾ but the
+    /// state of the internal dynamics D θ̇_d + K θ_d = y_d(t) (001 slides, "Presence of
+    /// dissipative terms"); use `DampedFeedforward`.
     pub fn new(model: &Model, drives: &ElasticDrives) -> Result<Self> {
+        drives.require_no_spring_damping(
+            "this feedforward is algebraic and derived for D = 0; with spring damping use \
+             DampedFeedforward (it integrates the internal dynamics D dtheta_d + K theta_d = y_d)",
+        )?;
         let n = model.nv();
         Ok(Self {
             robot: ElasticRobot::new(model, drives)?,

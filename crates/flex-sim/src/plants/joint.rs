@@ -3,9 +3,12 @@
 //! 000_daacad520e10b47d.txt in one plant, n-DoF:
 //!
 //! ```text
-//! M(q)q̈ + c + g + D_q q̇ + Σᵢ τ_e,i(φᵢ) = 0,        φᵢ = q − θᵢ
-//! Bᵢ θ̈ᵢ + D_θ,i θ̇ᵢ − τ_e,i(φᵢ) = τᵢ,                i = 1…m
+//! M(q)q̈ + c + g + D_q q̇ + Σᵢ [τ_e,i(φᵢ) + Dᵢ φ̇ᵢ] = 0,        φᵢ = q − θᵢ
+//! Bᵢ θ̈ᵢ + D_θ,i θ̇ᵢ − τ_e,i(φᵢ) − Dᵢ φ̇ᵢ = τᵢ,                i = 1…m
 //! ```
+//!
+//! with the spring damping Dᵢ of the 001 slides (D(q̇ − θ̇) on the link, D(θ̇ − q̇) on the
+//! motor; [`ElasticDrives::spring_damping`], zero for the nonlinear and antagonistic plants).
 //!
 //! State x = (q, θ, q̇, θ̇) with θ, θ̇ of m·n entries, motor-major (motor i of joint j at
 //! i·n + j; DESIGN §6); input τ (m·n). The springs are a type parameter ([`Springs`]), so the
@@ -160,17 +163,20 @@ pub struct JointPlant<S> {
     d_theta: Vec<f64>,
     /// Link damping D_q (n).
     d_q: Vec<f64>,
+    /// Spring damping Dᵢ (m·n, motor-major).
+    d_spring: Vec<f64>,
     data: Data,
     /// Total torque on the links, −Σᵢ τ_e,i − D_q q̇ (n).
     link_torque: Vec<f64>,
-    /// Spring torques τ_e,i (m·n).
+    /// Transmission torques on the links τ_e,i + Dᵢ φ̇ᵢ (m·n).
     tau_e: Vec<f64>,
     /// An external link-side joint torque τ_d(t) (n), with its sample buffer.
     disturbance: Option<(ReferenceTrajectory, ReferenceSample)>,
 }
 
-/// Elastic joints of constant stiffness, eqs. (1–2) of 000_daacad520e10b47d.txt:
-/// M(q)q̈ + c + g + D_q q̇ + K(q − θ) = 0, B θ̈ + D_θ θ̇ + K(θ − q) = τ.
+/// Elastic joints of constant stiffness, eqs. (1–2) of 000_daacad520e10b47d.txt with the
+/// spring damping D of the 001 slides:
+/// M(q)q̈ + c + g + D_q q̇ + D(q̇ − θ̇) + K(q − θ) = 0, B θ̈ + D_θ θ̇ + D(θ̇ − q̇) + K(θ − q) = τ.
 /// State x = (q, θ, q̇, θ̇) (4n), input τ (n).
 pub type ElasticPlant = JointPlant<LinearSprings>;
 
@@ -196,13 +202,15 @@ impl JointPlant<LinearSprings> {
         let springs = LinearSprings {
             k: drives.stiffness().as_slice().to_vec(),
         };
-        Self::build(
+        let mut plant = Self::build(
             model,
             springs,
             drives.motor_inertia().as_slice(),
             drives.motor_damping().as_slice(),
             drives.link_damping().as_slice(),
-        )
+        )?;
+        plant.d_spring = drives.spring_damping().as_slice().to_vec();
+        Ok(plant)
     }
 }
 
@@ -299,6 +307,7 @@ impl<S: Springs> JointPlant<S> {
             b: b.to_vec(),
             d_theta: d_theta.to_vec(),
             d_q: d_q.to_vec(),
+            d_spring: vec![0.0; m * n],
             data: Data::new(model),
             link_torque: vec![0.0; n],
             tau_e: vec![0.0; m * n],
@@ -364,21 +373,25 @@ impl<S: Springs> Plant for JointPlant<S> {
         let [q, th, dq, dth] = self.split(x)?;
         check_len("u", m * n, u.len())?;
         check_len("dx", (2 + 2 * m) * n, dx.len())?;
-        // Link torque −Σᵢ τ_e,i(q − θᵢ) − D_q q̇.
+        // Link torque −Σᵢ [τ_e,i(q − θᵢ) + Dᵢ(q̇ − θ̇ᵢ)] − D_q q̇.
         self.link_torque.fill(0.0);
-        for (i, (te, th_i)) in self
+        for (i, ((te, ds), (th_i, dth_i))) in self
             .tau_e
             .chunks_exact_mut(n.max(1))
-            .zip(th.chunks_exact(n.max(1)))
+            .zip(self.d_spring.chunks_exact(n.max(1)))
+            .zip(th.chunks_exact(n.max(1)).zip(dth.chunks_exact(n.max(1))))
             .enumerate()
         {
-            for (j, ((e, lt), (qj, tj))) in te
+            for (j, ((e, lt), ((qj, tj), (ds_j, (vj, wj))))) in te
                 .iter_mut()
                 .zip(self.link_torque.iter_mut())
-                .zip(q.iter().zip(th_i))
+                .zip(q.iter().zip(th_i).zip(ds.iter().zip(dq.iter().zip(dth_i))))
                 .enumerate()
             {
                 *e = self.springs.torque(i, j, qj - tj)?;
+                if *ds_j != 0.0 {
+                    *e += ds_j * (vj - wj);
+                }
                 *lt -= *e;
             }
         }
@@ -398,7 +411,7 @@ impl<S: Springs> Plant for JointPlant<S> {
         let (qdd_out, thdd_out) = rest.split_at_mut(n);
         copy(dth_out, dth);
         copy(qdd_out, qdd.as_slice());
-        // Bᵢ θ̈ᵢ = τᵢ − D_θ,i θ̇ᵢ + τ_e,i.
+        // Bᵢ θ̈ᵢ = τᵢ − D_θ,i θ̇ᵢ + τ_e,i + Dᵢ(q̇ − θ̇ᵢ).
         for (((((a, ui), w), d), b), te) in thdd_out
             .iter_mut()
             .zip(u)

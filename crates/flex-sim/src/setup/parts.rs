@@ -167,6 +167,7 @@ pub(super) fn merged(plant: &DrivesSpec, own: Option<&DrivesSpec>) -> Result<Dri
         k: own.k.clone().or_else(|| plant.k.clone()),
         d_q: own.d_q.clone().or_else(|| plant.d_q.clone()),
         d_theta: own.d_theta.clone().or_else(|| plant.d_theta.clone()),
+        d_spring: own.d_spring.clone().or_else(|| plant.d_spring.clone()),
         transmission: own
             .transmission
             .clone()
@@ -230,7 +231,16 @@ pub(super) fn elastic_drives(
         f.map(|d| d.motor_damping().as_slice()),
         Some(0.0),
     )?;
-    at(p, ElasticDrives::new(&b, &k, &d_q, &d_theta))
+    let d_spring = pick(
+        "d_spring",
+        spec.d_spring.as_ref(),
+        f.map(|d| d.spring_damping().as_slice()),
+        Some(0.0),
+    )?;
+    at(
+        p,
+        ElasticDrives::new(&b, &k, &d_q, &d_theta).and_then(|d| d.with_spring_damping(&d_spring)),
+    )
 }
 
 pub(super) fn transmission(key: &str, t: &TransmissionSpec) -> Result<SharedTransmission> {
@@ -299,15 +309,18 @@ pub(super) fn reject(p: &str, kind: Kind, spec: &DrivesSpec) -> Result<()> {
             has(spec.gamma.is_some(), "gamma")
         }
         Kind::Nonlinear | Kind::Antagonistic => {
+            has(spec.d_spring.is_some(), "d_spring")?;
             has(spec.k.is_some(), "k")?;
             has(spec.file.is_some(), "file")?;
             has(spec.motors.is_some(), "motors")
         }
         Kind::AntagonisticLinear => {
+            has(spec.d_spring.is_some(), "d_spring")?;
             has(spec.transmission.is_some(), "transmission")?;
             has(spec.file.is_some(), "file")
         }
         Kind::VariableStiffness => {
+            has(spec.d_spring.is_some(), "d_spring")?;
             has(spec.transmission.is_some(), "transmission")?;
             has(spec.k.is_some(), "k")?;
             has(spec.file.is_some(), "file")?;

@@ -160,6 +160,10 @@ pub struct DrivesSpec {
     /// Motor damping D_θ (n, or m·n).
     #[serde(default)]
     pub d_theta: Option<Values>,
+    /// Spring damping D (n; elastic only): D(q̇ − θ̇) on the links, D(θ̇ − q̇) on the motors
+    /// (001 slides), default 0.
+    #[serde(default)]
+    pub d_spring: Option<Values>,
     /// The characteristics of nonlinear / antagonistic joints.
     #[serde(default)]
     pub transmission: Option<OneOrMany<TransmissionSpec>>,
