@@ -194,6 +194,32 @@ fn vsa_fl_tracks_position_and_stiffness_with_both_models() {
 }
 
 #[test]
+fn composite_control_error_falls_as_k_to_the_minus_one_half() {
+    let s = assert_passes("composite-control");
+    // Singular perturbation: the error is O(ε) = O(K^-1/2).
+    assert!((s.value + 0.5).abs() < 0.05, "{s}");
+    assert!(s.figure("error_k1e5").unwrap() < s.figure("error_k1e3").unwrap() / 5.0);
+}
+
+#[test]
+fn single_joint_sensor_combinations_grow_at_their_rightmost_poles() {
+    let s = assert_passes("single-joint-sensors");
+    // The slides' verdicts: link/link and motor/link unstable, link/motor (K_P < K) and
+    // motor/motor stable.
+    assert_eq!(s.value, 2.0, "{s}");
+    for (rate, pole, unstable) in [
+        ("rate_link_link", "pole_link_link", true),
+        ("rate_motor_link", "pole_motor_link", true),
+        ("rate_link_motor", "pole_link_motor", false),
+        ("rate_motor_motor", "pole_motor_motor", false),
+    ] {
+        let (r, p) = (s.figure(rate).unwrap(), s.figure(pole).unwrap());
+        assert_eq!(p > 0.0, unstable, "{pole}: {s}");
+        assert!(((r - p) / p).abs() < 0.01, "{rate} vs {pole}: {s}");
+    }
+}
+
+#[test]
 fn every_listed_scenario_runs() {
     // Short runs of every name in the registry (the long checks are the tests above).
     for info in scenarios::SCENARIOS {

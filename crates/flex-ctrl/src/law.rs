@@ -8,7 +8,7 @@
 //!
 //! | trait | state | output | laws |
 //! | --- | --- | --- | --- |
-//! | [`ElasticLaw`] | [`ElasticState`] (q, θ, q̇, θ̇; n each) | τ (n) | [`GravityCancellation`], [`CancellingPd`], [`MotorPd`], [`PdConstantGravity`], [`PdOnlineGravity`], [`PdQuasiStatic`], [`FeedbackLinearization`], [`LinearTracking`], [`NonlinearCancellation`] |
+//! | [`ElasticLaw`] | [`ElasticState`] (q, θ, q̇, θ̇; n each) | τ (n) | [`GravityCancellation`], [`CancellingPd`], [`MotorPd`], [`PdConstantGravity`], [`PdOnlineGravity`], [`PdQuasiStatic`], [`FeedbackLinearization`], [`LinearTracking`], [`CompositeControl`], [`NonlinearCancellation`] |
 //! | [`AntagonisticLaw`] | [`AntagonisticState`] (θ, θ̇: m·n, motor-major) | (τ₁ …, τ₂ …) (m·n) | [`VsaCancellation`], [`AntagonisticConstantCancellation`] |
 //! | [`VariableStiffnessLaw`] | [`VsState`] (q, q̇, θ, θ̇, k, k̇) | τ (n) and the stiffness input (n) | [`VariableStiffnessFl`] |
 //!
@@ -50,8 +50,8 @@ use nalgebra::DVector;
 use crate::antagonistic::{AntagonisticConstantCancellation, AntagonisticState, VsaCancellation};
 use crate::check::check_size;
 use crate::elastic::{
-    CancellingPd, ElasticState, FeedbackLinearization, GravityCancellation, LinearTracking,
-    MotorPd, PdConstantGravity, PdOnlineGravity, PdQuasiStatic, Reference,
+    CancellingPd, CompositeControl, ElasticState, FeedbackLinearization, GravityCancellation,
+    LinearTracking, MotorPd, PdConstantGravity, PdOnlineGravity, PdQuasiStatic, Reference,
 };
 use crate::error::{CtrlError, Result};
 use crate::nonlinear::NonlinearCancellation;
@@ -318,6 +318,8 @@ elastic_law!(
 );
 elastic_law!(LinearTracking, "linear_tracking", |law, s, cmd| law
     .compute(s, cmd.require_reference("linear_tracking")?));
+elastic_law!(CompositeControl, "composite_control", |law, s, cmd| law
+    .compute(s, cmd.require_reference("composite_control")?));
 elastic_law!(
     NonlinearCancellation,
     "nonlinear_cancellation",

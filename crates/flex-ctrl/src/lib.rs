@@ -6,13 +6,14 @@
 //!
 //! | seed | what | where |
 //! | --- | --- | --- |
-//! | (1–2) | elastic-joint model, drive parameters B, K, D_q, D_θ | [`elastic::drives`]: [`ElasticDrives`]; state [`ElasticState`] |
+//! | (1–2), 001 "Dynamic Modeling" | elastic-joint model, drive parameters B, K, D_q, D_θ, spring damping D | [`elastic::drives`]: [`ElasticDrives`]; state [`ElasticState`] |
 //! | (12–13), (15) | dynamic gravity cancellation τ = τ_g + τ₀ | [`elastic::cancellation`]: [`GravityCancellation`] |
 //! | (19–21), Theorem 1 | PD regulator with cancellation | [`elastic::cancellation`]: [`CancellingPd`] |
 //! | 001 "Regulation" | motor PD; PD + constant, online, quasi-static gravity compensation | [`elastic::regulation`]: [`MotorPd`], [`PdConstantGravity`], [`PdOnlineGravity`], [`PdQuasiStatic`] |
 //! | 001 "Single flexible joint example" | one elastic joint: θ/τ, q/τ; PD from link/motor sensors, closed-loop poles and stability | [`elastic::single_joint`]: [`SingleJoint`], [`Sensors`], [`SingleJointPd`], [`SingleJointClosedLoop`], [`polynomial_roots`] |
 //! | 001 "Feedback linearization" | exact linearization, relative degree 4 | [`elastic::tracking`]: [`FeedbackLinearization`], gains [`FlGains`] |
 //! | 001 "Computed torque", "Linear control" | feedforward τ_d, θ_d, θ̇_d; linear tracking | [`elastic::tracking`]: [`Feedforward`], [`LinearTracking`] |
+//! | 001 "Singular perturbation model" | composite control τ_s + ετ_f | [`elastic::composite`]: [`CompositeControl`] |
 //! | (22–30) | nonlinear flexibility: cancellation (26), φ₀ of (28), φ̇₀ of (30) | [`nonlinear`]: [`NonlinearCancellation`]; joints [`NonlinearJoints`] |
 //! | (29), VSA-II of Sect. 5.2 | characteristics τ_e(φ), σ, σ′, σ″; the inverse (28) | [`transmission`]: [`Linear`], [`Cubic`], [`VsaII`], [`Characteristic`], [`solve_deformation`] |
 //! | (40), (43), Fig. 6 | antagonistic target deformations by warm-started Newton; their rates | [`antagonistic::solver`]: [`AntagonisticNewton`], [`solve_antagonistic`], [`antagonistic_rates`] |
@@ -59,10 +60,11 @@ pub use antagonistic::{
     solve_antagonistic_with,
 };
 pub use elastic::{
-    CancellingPd, ElasticDrives, ElasticDrivesBuilder, ElasticState, FeedbackLinearization,
-    Feedforward, FeedforwardOutput, FlGains, GravityCancellation, LinearTracking, MotorPd,
-    PdConstantGravity, PdGains, PdOnlineGravity, PdQuasiStatic, QuasiStaticOptions, Reference,
-    Sensors, SingleJoint, SingleJointClosedLoop, SingleJointPd, TransferFunction, polynomial_roots,
+    CancellingPd, CompositeControl, ElasticDrives, ElasticDrivesBuilder, ElasticState,
+    FeedbackLinearization, Feedforward, FeedforwardOutput, FlGains, GravityCancellation,
+    LinearTracking, MotorPd, PdConstantGravity, PdGains, PdOnlineGravity, PdQuasiStatic,
+    QuasiStaticOptions, Reference, Sensors, SingleJoint, SingleJointClosedLoop, SingleJointPd,
+    TransferFunction, polynomial_roots,
 };
 pub use error::{CtrlError, Result};
 pub use jet::{Jet, Real};

@@ -103,3 +103,45 @@ fn every_compute_is_allocation_free() {
     });
     assert_eq!(c, 0, "{c} allocations in the controllers' compute");
 }
+
+#[test]
+fn composite_control_and_damped_cancellation_are_allocation_free() {
+    use flex_ctrl::{Command, CompositeControl, ElasticLaw};
+    let model = samples::panda_arm().unwrap();
+    let n = model.nv();
+    let drives = ElasticDrives::uniform(n, 0.5, 5000.0, 0.1, 0.2)
+        .unwrap()
+        .with_spring_damping(&vec![5.0; n])
+        .unwrap();
+    let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
+    let th: Vec<f64> = q.iter().map(|x| x + 0.001).collect();
+    let v: Vec<f64> = (0..n).map(|i| 0.3 - 0.1 * i as f64).collect();
+    let s = ElasticState {
+        q: &q,
+        theta: &th,
+        dq: &v,
+        dtheta: &v,
+    };
+    let r = Reference {
+        q: &q,
+        dq: &v,
+        ddq: &v,
+        d3q: &v,
+        d4q: &v,
+    };
+    let mut cc = CompositeControl::new(
+        &model,
+        &drives,
+        &PdGains::uniform(n, 100.0, 20.0).unwrap(),
+        0.7,
+    )
+    .unwrap();
+    let mut gc = GravityCancellation::new(&model, &drives).unwrap();
+    let mut tau = vec![0.0; n];
+    let cmd = Command::at(0.0).with_reference(r);
+    cc.compute(&s, &r).unwrap();
+    gc.compute(&s, &v).unwrap();
+    assert_eq!(count(|| drop(cc.compute(&s, &r).unwrap())), 0);
+    assert_eq!(count(|| cc.compute_into(&s, &cmd, &mut tau).unwrap()), 0);
+    assert_eq!(count(|| drop(gc.compute(&s, &v).unwrap())), 0);
+}

@@ -25,6 +25,7 @@ use crate::laws::{LawController, SignalController, TrajectoryLog};
 use crate::plants::{ElasticPlant, without_gravity};
 
 mod flexible;
+mod torque;
 use crate::rk4::{ControlMode, Controller, Hold, Plant, ReferenceSignal, Sim, TwinSim};
 use crate::sink::{Meta, Sink};
 
@@ -144,6 +145,16 @@ pub const SCENARIOS: &[ScenarioInfo] = &[
         "two-link arm with variable joint stiffness (002 slides): FL tracking of q_d(t) and k_d(t), both stiffness models",
         5.0,
     ),
+    info(
+        "composite-control",
+        "two-link arm (001 singular perturbation): composite control, rigid computed torque + fast torque damping, K = 1e3..1e5; error slope vs K",
+        5.0,
+    ),
+    info(
+        "single-joint-sensors",
+        "one elastic joint (001 example), D, F_q, F_theta: PD from link/motor position x velocity sensors; growth rates = rightmost poles",
+        1.0,
+    ),
 ];
 
 /// The scenario called `name`.
@@ -259,6 +270,8 @@ pub fn run(
             flexible::antagonistic_cancel(&cfg, [-1.0, 1.0], sink, progress)
         }
         "vsa-fl" => flexible::vsa_fl(&cfg, sink, progress),
+        "composite-control" => torque::composite_control(&cfg, sink, progress),
+        "single-joint-sensors" => torque::single_joint_sensors(&cfg, sink, progress),
         other => Err(SimError::UnknownScenario {
             name: other.to_string(),
         }),

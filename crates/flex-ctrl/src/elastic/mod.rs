@@ -12,6 +12,7 @@
 //! | [`state`] | [`ElasticState`]: the measured (q, θ, q̇, θ̇); q̈ and q⁽³⁾ from (1) | (1) |
 //! | [`gains`] | [`PdGains`], [`FlGains`] | (21), 001 "Feedback linearization" |
 //! | [`cancellation`] | [`GravityCancellation`] (12–13), [`CancellingPd`] (19–21) | Sects. 2–3 |
+//! | [`composite`] | [`CompositeControl`]: rigid computed torque on [M + B] plus fast joint-torque damping | 001 "Singular perturbation model" |
 //! | [`regulation`] | the motor-PD baselines: [`MotorPd`], [`PdConstantGravity`], [`PdOnlineGravity`], [`PdQuasiStatic`] | 001 "Regulation" |
 //! | [`single_joint`] | [`SingleJoint`]: one elastic joint without gravity, θ/τ and q/τ, PD with link/motor [`Sensors`], closed-loop poles | 001 "Single flexible joint example" |
 //! | [`tracking`] | [`FeedbackLinearization`], [`Feedforward`], [`LinearTracking`] | 001 "Trajectory tracking" |
@@ -21,6 +22,7 @@
 //! torque is never NaN/inf.
 
 pub mod cancellation;
+pub mod composite;
 pub mod drives;
 pub mod gains;
 pub mod regulation;
@@ -29,6 +31,7 @@ pub mod state;
 pub mod tracking;
 
 pub use cancellation::{CancellingPd, GravityCancellation};
+pub use composite::CompositeControl;
 pub use drives::{ElasticDrives, ElasticDrivesBuilder};
 pub use gains::{FlGains, PdGains};
 pub use regulation::{

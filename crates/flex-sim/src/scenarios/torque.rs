@@ -1,0 +1,325 @@
+//! Scenarios of the 001 slides' laws for deployed elastic-joint arms: the composite control of
+//! the singularly perturbed model ("Singular perturbation model") and the single flexible joint
+//! under the four sensor combinations ("Single flexible joint example").
+
+use flex_ctrl::{
+    CompositeControl, ElasticDrives, PdGains, Sensors, SingleJoint, SingleJointPd, Trajectory,
+};
+use flex_dyn::{Data, crba, rnea, samples};
+
+use super::{Config, ElasticFeedback, Progress, Summary, meta, two_link_reference, with_hold};
+use crate::error::{Result, SimError};
+use crate::laws::{LawController, TrajectoryLog};
+use crate::plants::{ElasticPlant, without_gravity};
+use crate::rk4::Sim;
+use crate::sink::{NullSink, Sink};
+
+/// Stiffnesses of `composite-control` \[N·m/rad\]: 10³ … 10⁵, two per decade.
+const COMPOSITE_K: [f64; 5] = [
+    1e3,
+    3.162_277_660_168_379_5e3,
+    1e4,
+    3.162_277_660_168_379_5e4,
+    1e5,
+];
+
+/// Names of the per-stiffness error figures of `composite-control`.
+const COMPOSITE_FIGURES: [&str; 5] = [
+    "error_k1e3",
+    "error_k3e3",
+    "error_k1e4",
+    "error_k3e4",
+    "error_k1e5",
+];
+
+/// One `composite-control` run at stiffness `k`: the two-link arm (B = 0.05) tracking the
+/// `elastic-fl` reference, started on the slow manifold (q = q_d(0), θ = q + K⁻¹τ_J with
+/// τ_J = M q̈_d + n at t = 0); returns the largest |q − q_d| after the first second and the
+/// run's steps and end time.
+fn composite_run(
+    cfg: &Config,
+    k: f64,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<(f64, u64, f64)> {
+    let model = samples::planar_two_link();
+    let drives = ElasticDrives::uniform(2, 0.05, k, 0.0, 0.0)?;
+    let law = CompositeControl::new(&model, &drives, &PdGains::uniform(2, 100.0, 20.0)?, 0.7)?;
+    let reference = two_link_reference()?;
+    let r0 = reference.sample(0.0)?;
+    let mut data = Data::new(&model);
+    let tau_j = rnea(
+        &model,
+        &mut data,
+        r0.derivative(0),
+        r0.derivative(1),
+        r0.derivative(2),
+    )?
+    .clone();
+    let q0 = r0.derivative(0).to_vec();
+    let th0: Vec<f64> = q0
+        .iter()
+        .zip(tau_j.as_slice())
+        .map(|(q, t)| q + t / k)
+        .collect();
+    let v0 = r0.derivative(1).to_vec();
+    let x0 = [q0, th0, v0.clone(), v0].concat();
+    let controller = LawController::new(law).with_reference(reference.clone())?;
+    let plant = ElasticPlant::new(&model, &drives)?;
+    let sim = Sim::new(plant.clone(), controller, &x0, cfg.dt, cfg.mode)?;
+    let mut sim = with_hold(cfg, sim, |p| Ok(p.clone()))?
+        .with_reference(Box::new(TrajectoryLog::new(reference.clone())));
+    let mut r = flex_ctrl::ReferenceSample::new(2);
+    let mut worst = 0.0f64;
+    let mut count = 0u64;
+    let t_end = cfg.duration;
+    let settle = 1.0f64.min(0.5 * t_end);
+    let stats = sim.run_with_hook(cfg.duration, cfg.log_every, sink, |s| {
+        let t = s.t();
+        if t >= settle {
+            reference.sample_into(t, &mut r)?;
+            for (q, qd) in s.state().iter().zip(r.derivative(0)) {
+                worst = worst.max((q - qd).abs());
+            }
+        }
+        count += 1;
+        if count.is_multiple_of(500) {
+            progress(t, t_end)?;
+        }
+        Ok(())
+    })?;
+    Ok((worst, stats.steps, stats.t_end))
+}
+
+/// `composite-control`: the planar two-link arm under [`CompositeControl`] (rigid computed
+/// torque on [M + B] with K_P = 100, K_D = 20, fast damping ζ = 0.7) tracking the `elastic-fl`
+/// reference, for K = 10³ … 10⁵ (B = 0.05). The singular-perturbation argument says the
+/// tracking error is O(ε) = O(K^(−1/2)); the check figure is the log–log slope of the error
+/// against K (least squares over the five stiffnesses). A run that diverges (sampled control
+/// too slow for the fast dynamics) has error = inf, fails the criterion and is left out of
+/// the slope. The MCAP file holds the K = 10³ run.
+pub(super) fn composite_control(
+    cfg: &Config,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<Summary> {
+    sink.begin(
+        &meta(cfg, &samples::planar_two_link()).with_extra("logged_run", "K = 1000 N m/rad"),
+    )?;
+    let mut errors = [0.0f64; 5];
+    let (mut steps, mut t_end) = (0, 0.0);
+    let mut null = NullSink::new();
+    for (i, (k, e)) in COMPOSITE_K.iter().zip(errors.iter_mut()).enumerate() {
+        let run = if i == 0 {
+            composite_run(cfg, *k, sink, progress)
+        } else {
+            composite_run(cfg, *k, &mut null, &mut |_, _| Ok(()))
+        };
+        match run {
+            Ok((err, s, t)) => {
+                *e = err;
+                steps += s;
+                t_end = t;
+            }
+            // A loop that diverges (sampled too slowly for the fast dynamics of a stiff
+            // joint: the fast damping gain 2ζBω_f needs ω_f T < 1/ζ with a zero-order hold)
+            // is a result of the sweep, not an error of the scenario.
+            Err(SimError::Diverged { .. }) => *e = f64::INFINITY,
+            Err(other) => return Err(other),
+        }
+    }
+    let (ks, finite): (Vec<f64>, Vec<f64>) = COMPOSITE_K
+        .iter()
+        .zip(errors)
+        .filter(|(_, e)| e.is_finite())
+        .unzip();
+    let slope = if finite.len() >= 2 {
+        log_log_slope(&ks, &finite)
+    } else {
+        f64::NAN
+    };
+    let decreasing = errors.windows(2).all(|w| match w {
+        [a, b] => b < a,
+        _ => true,
+    });
+    let mut figures: Vec<(&'static str, f64)> =
+        COMPOSITE_FIGURES.iter().copied().zip(errors).collect();
+    figures.push(("error_ratio_k1e3_over_k1e5", errors[0] / errors[4]));
+    Ok(Summary {
+        scenario: cfg.name.to_string(),
+        check: "error_slope_vs_k",
+        value: slope,
+        criterion: Some((
+            "max |q - q_d| after 1 s is finite and decreases at every K, and its log-log slope \
+             vs K is <= -0.4 (singular perturbation: O(K^-1/2))",
+            decreasing && errors.iter().all(|e| e.is_finite()) && slope <= -0.4,
+        )),
+        figures,
+        steps,
+        t_end,
+    })
+}
+
+/// The least-squares slope of log y against log x.
+fn log_log_slope(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len().min(y.len()) as f64;
+    let (lx, ly): (Vec<f64>, Vec<f64>) = x.iter().zip(y).map(|(a, b)| (a.ln(), b.ln())).unzip();
+    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
+    let (sxy, sxx) = lx.iter().zip(&ly).fold((0.0, 0.0), |(sxy, sxx), (a, b)| {
+        (sxy + (a - mx) * (b - my), sxx + (a - mx) * (a - mx))
+    });
+    sxy / sxx
+}
+
+/// Names of the figures of `single-joint-sensors`, per combination: (measured growth rate,
+/// rightmost pole's real part).
+const SENSOR_FIGURES: [(&str, &str); 4] = [
+    ("rate_link_link", "pole_link_link"),
+    ("rate_motor_link", "pole_motor_link"),
+    ("rate_link_motor", "pole_link_motor"),
+    ("rate_motor_motor", "pole_motor_motor"),
+];
+
+/// The joint of `single-joint-sensors`: the single link of Sect. 2.1 without gravity (M =
+/// 8.333 from the model), its B = 50, K = 100, F_q = D_q = 0.1, F_θ = D_θ = 1 and a spring
+/// damping D = 0.3 (N·mm units); PD gains K_P = 50 (< K), K_D = 80.
+const SJ_B: f64 = 50.0;
+const SJ_K: f64 = 100.0;
+const SJ_D: f64 = 0.3;
+const SJ_FQ: f64 = 0.1;
+const SJ_FT: f64 = 1.0;
+const SJ_KP: f64 = 50.0;
+const SJ_KD: f64 = 80.0;
+
+/// One `single-joint-sensors` run: the plant from x₀ = (0.01, 0, 0, 0) under the PD of
+/// `sensors` with q_d = 0, for `duration` s; returns |x| at the times `marks` (s).
+fn single_joint_run<const N: usize>(
+    cfg: &Config,
+    sensors: Sensors,
+    duration: f64,
+    marks: [f64; N],
+    sink: &mut dyn Sink,
+) -> Result<[f64; N]> {
+    let model = without_gravity(&flex_dyn::samples::single_link()?)?;
+    let drives =
+        ElasticDrives::uniform(1, SJ_B, SJ_K, SJ_FQ, SJ_FT)?.with_spring_damping(&[SJ_D])?;
+    let law = SingleJointPd::new(sensors, SJ_KP, SJ_KD)?;
+    let controller = ElasticFeedback::new(1, move |_t, s, u: &mut [f64]| {
+        let x = [first(s.q)?, first(s.theta)?, first(s.dq)?, first(s.dtheta)?];
+        let tau = law.torque(0.0, x)?;
+        for u in u.iter_mut() {
+            *u = tau;
+        }
+        Ok(())
+    });
+    let plant = ElasticPlant::new(&model, &drives)?;
+    let sim = Sim::new(plant, controller, &[0.01, 0.0, 0.0, 0.0], cfg.dt, cfg.mode)?;
+    let mut sim = with_hold(cfg, sim, |p| Ok(p.clone()))?;
+    let mut norms = [f64::NAN; N];
+    let dt = cfg.dt;
+    sim.run_with_hook(duration, cfg.log_every, sink, |s| {
+        let t = s.t();
+        for (m, out) in marks.iter().zip(norms.iter_mut()) {
+            if (t - m).abs() < 0.5 * dt {
+                *out = s.state().iter().map(|v| v * v).sum::<f64>().sqrt();
+            }
+        }
+        Ok(())
+    })?;
+    Ok(norms)
+}
+
+fn first(x: &[f64]) -> Result<f64> {
+    x.first().copied().ok_or(SimError::DimensionMismatch {
+        what: "single-joint state",
+        expected: 1,
+        got: 0,
+    })
+}
+
+/// `single-joint-sensors` (001 slides, "Single flexible joint example"): one elastic joint
+/// without gravity, with spring damping and viscous friction, under the PD
+/// τ = K_P(q_d − y_p) − K_D y_v for the four sensor combinations (link/motor position y_p,
+/// link/motor velocity y_v). The closed-loop poles come from [`SingleJoint`]; each unstable
+/// combination is simulated from x₀ = (0.01, 0, 0, 0) until its dominant mode dominates, and
+/// its measured growth rate of |x| (over whole half-periods of the dominant pair) must equal
+/// the rightmost pole's real part to 1 %: the unstable ones diverge at that rate, the stable
+/// ones converge at it (and end below |x₀|). The run lengths follow from the poles (the
+/// duration option is not used). The MCAP file holds the link position + motor velocity run.
+pub(super) fn single_joint_sensors(
+    cfg: &Config,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<Summary> {
+    let model = without_gravity(&flex_dyn::samples::single_link()?)?;
+    let mut data = Data::new(&model);
+    let m = crba(&model, &mut data, &[0.0])?
+        .get((0, 0))
+        .copied()
+        .unwrap_or(f64::NAN);
+    let joint = SingleJoint::new(m, SJ_B, SJ_K)?.with_damping(SJ_D, SJ_FQ, SJ_FT)?;
+    sink.begin(&meta(cfg, &model).with_extra("logged_run", "link position + motor velocity"))?;
+    let mut figures = Vec::new();
+    let mut all_ok = true;
+    let (mut steps, mut t_end) = (0u64, 0.0f64);
+    let mut null = NullSink::new();
+    for (i, (sensors, (rate_name, pole_name))) in
+        Sensors::ALL.iter().zip(SENSOR_FIGURES).enumerate()
+    {
+        let cl = joint.closed_loop(*sensors, SJ_KP, SJ_KD)?;
+        let p = cl.rightmost_pole();
+        let poles = cl.poles();
+        let logged: &mut dyn Sink = if *sensors == Sensors::LinkMotor {
+            &mut *sink
+        } else {
+            &mut null
+        };
+        // Wait until the next mode is e^-18.4 smaller relative to the dominant (rightmost)
+        // one, then measure the growth (or decay) rate of |x| over whole half-periods of the
+        // dominant pair, over which |Re(v e^(jωt))| is periodic.
+        let next = poles
+            .iter()
+            .find(|z| z.re < p.re - 1e-9 * p.re.abs().max(1.0))
+            .map_or(p.re - 1.0, |z| z.re);
+        let t1 = (18.4 / (p.re - next)).max(1.0);
+        let window = if p.im.abs() > 0.0 {
+            let half = core::f64::consts::PI / p.im.abs();
+            half * (2.0 / half).ceil()
+        } else {
+            2.0
+        };
+        let (t1, t2) = (
+            (t1 / cfg.dt).round() * cfg.dt,
+            ((t1 + window) / cfg.dt).round() * cfg.dt,
+        );
+        let [a, b] = single_joint_run(cfg, *sensors, t2, [t1, t2], logged)?;
+        let rate = (b / a).ln() / (t2 - t1);
+        let rate_ok = ((rate - p.re) / p.re).abs() < 0.01;
+        // A stable loop must also have converged (|x| fell below its start); an unstable one
+        // must have grown.
+        let verdict_ok = if cl.is_stable() { b < 0.01 } else { b > 0.01 };
+        all_ok &= rate_ok && verdict_ok;
+        steps += (t2 / cfg.dt).round() as u64;
+        t_end = t_end.max(t2);
+        figures.push((rate_name, rate));
+        figures.push((pole_name, p.re));
+        progress((i + 1) as f64, 4.0)?;
+    }
+    let stable = Sensors::ALL
+        .iter()
+        .filter_map(|s| joint.closed_loop(*s, SJ_KP, SJ_KD).ok())
+        .filter(|c| c.is_stable())
+        .count();
+    Ok(Summary {
+        scenario: cfg.name.to_string(),
+        check: "stable_combinations",
+        value: stable as f64,
+        criterion: Some((
+            "unstable combinations grow at their rightmost pole's rate (1 %), stable ones converge",
+            all_ok,
+        )),
+        figures,
+        steps,
+        t_end,
+    })
+}
