@@ -141,7 +141,17 @@ fn composite_control_and_damped_cancellation_are_allocation_free() {
     let cmd = Command::at(0.0).with_reference(r);
     cc.compute(&s, &r).unwrap();
     gc.compute(&s, &v).unwrap();
-    assert_eq!(count(|| drop(cc.compute(&s, &r).unwrap())), 0);
+    assert_eq!(
+        count(|| {
+            cc.compute(&s, &r).unwrap();
+        }),
+        0
+    );
     assert_eq!(count(|| cc.compute_into(&s, &cmd, &mut tau).unwrap()), 0);
-    assert_eq!(count(|| drop(gc.compute(&s, &v).unwrap())), 0);
+    assert_eq!(
+        count(|| {
+            gc.compute(&s, &v).unwrap();
+        }),
+        0
+    );
 }
