@@ -19,6 +19,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyModule};
 
 use crate::controllers::PyElasticDrives;
+use crate::controllers::composite::PyCompositeControl;
 use crate::controllers::elastic::{
     PyCancellingPd, PyFeedbackLinearization, PyGravityCancellation, PyLinearTracking, PyMotorPd,
     PyPdConstantGravity, PyPdOnlineGravity, PyPdQuasiStatic,
@@ -51,6 +52,7 @@ fn rust_law(obj: &Bound<'_, PyAny>) -> Option<Box<dyn ElasticLaw + Send>> {
         PyPdQuasiStatic,
         PyFeedbackLinearization,
         PyLinearTracking,
+        PyCompositeControl,
         PyNonlinearCancellation
     );
     None

@@ -938,6 +938,51 @@ class LinearTracking:
         """
 
 @final
+class CompositeControl:
+    """Composite control of the singularly perturbed model (001 slides).
+
+    tau = tau_s + eps tau_f: tau_s = [M(q) + B] a + n(q, q') + (D_q + D_theta) q' with
+    a = q_d'' + kd (q_d' - q') + kp (q_d - q) (the computed torque of the rigid robot the
+    elastic one becomes as K -> inf), eps tau_f = -K_v tau_J' with
+    K_v = 2 zeta B sqrt((1/B + 1/M_ii(q)) / K), tau_J' = K (theta' - q'). The tracking error
+    is O(K^-1/2).
+    """
+
+    def __new__(
+        cls,
+        model: Model,
+        drives: ElasticDrives,
+        kp: _Param,
+        kd: _Param,
+        zeta: float = 0.7,
+    ) -> CompositeControl: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike | None = None,
+        ddq_d: npt.ArrayLike | None = None,
+        d3q_d: npt.ArrayLike | None = None,
+        d4q_d: npt.ArrayLike | None = None,
+    ) -> _Vector:
+        """The motor torque for the reference sample (``q_d = ref.sample(t)`` or five arrays)."""
+    @property
+    def slow_torque(self) -> _Vector | None:
+        """tau_s of the last call (None before the first call)."""
+    @property
+    def fast_torque(self) -> _Vector | None:
+        """eps tau_f = -K_v tau_J' of the last call (None before the first call)."""
+    @property
+    def fast_gain(self) -> _Vector | None:
+        """K_v(q) of the last call [s] (None before the first call)."""
+
+@final
 class NonlinearCancellation:
     """Dynamic gravity cancellation for nonlinear flexibility, eq. (26) for n joints.
 

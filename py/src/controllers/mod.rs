@@ -246,6 +246,7 @@ macro_rules! controller_class {
     };
 }
 
+pub(crate) mod composite;
 mod devices;
 mod drives;
 pub(crate) mod elastic;
@@ -272,6 +273,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyFeedbackLinearization>()?;
     m.add_class::<PyFeedforward>()?;
     m.add_class::<PyLinearTracking>()?;
+    m.add_class::<composite::PyCompositeControl>()?;
     m.add_class::<PyNonlinearCancellation>()?;
     m.add_class::<PyVsaCancellation>()?;
     m.add_class::<PyAntagonisticConstantCancellation>()?;
