@@ -21,6 +21,7 @@ def test_torque_is_rigid_computed_torque_plus_fast_damping() -> None:
     m_ii = np.diag(model.mass_matrix(q))
     k_v = 2 * 0.6 * b * np.sqrt((1 / b + 1 / m_ii) / k)
     fast = -k_v * k * (dth - dq)
+    assert law.slow_torque is not None and law.fast_gain is not None
     np.testing.assert_allclose(law.slow_torque, slow, rtol=0, atol=1e-12)
     np.testing.assert_allclose(law.fast_gain, k_v, rtol=1e-14)
     np.testing.assert_allclose(tau, slow + fast, rtol=0, atol=1e-12)

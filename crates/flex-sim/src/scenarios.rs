@@ -153,7 +153,7 @@ pub const SCENARIOS: &[ScenarioInfo] = &[
     info(
         "single-joint-sensors",
         "one elastic joint (001 example), D, F_q, F_theta: PD from link/motor position x velocity sensors; growth rates = rightmost poles",
-        1.0,
+        40.0,
     ),
 ];
 

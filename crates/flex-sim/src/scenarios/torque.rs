@@ -192,7 +192,8 @@ const SJ_KP: f64 = 50.0;
 const SJ_KD: f64 = 80.0;
 
 /// One `single-joint-sensors` run: the plant from x₀ = (0.01, 0, 0, 0) under the PD of
-/// `sensors` with q_d = 0, for `duration` s; returns |x| at the times `marks` (s).
+/// `sensors` with q_d = 0, for `duration` s; returns |x| at the times `marks` (s, multiples
+/// of dt).
 fn single_joint_run<const N: usize>(
     cfg: &Config,
     sensors: Sensors,
@@ -242,10 +243,11 @@ fn first(x: &[f64]) -> Result<f64> {
 /// τ = K_P(q_d − y_p) − K_D y_v for the four sensor combinations (link/motor position y_p,
 /// link/motor velocity y_v). The closed-loop poles come from [`SingleJoint`]; each unstable
 /// combination is simulated from x₀ = (0.01, 0, 0, 0) until its dominant mode dominates, and
-/// its measured growth rate of |x| (over whole half-periods of the dominant pair) must equal
-/// the rightmost pole's real part to 1 %: the unstable ones diverge at that rate, the stable
-/// ones converge at it (and end below |x₀|). The run lengths follow from the poles (the
-/// duration option is not used). The MCAP file holds the link position + motor velocity run.
+/// its measured growth rate of |x| over the last whole half-periods of the dominant pair must
+/// equal the rightmost pole's real part to 1 %: the unstable ones diverge at that rate, the
+/// stable ones converge at it (and end below |x₀|). Each combination runs for the duration
+/// (default 40 s), which must leave the faster modes time to die out (e^−18.4 relative to the
+/// dominant one); the MCAP file holds the link position + motor velocity run.
 pub(super) fn single_joint_sensors(
     cfg: &Config,
     sink: &mut dyn Sink,
@@ -261,6 +263,7 @@ pub(super) fn single_joint_sensors(
     sink.begin(&meta(cfg, &model).with_extra("logged_run", "link position + motor velocity"))?;
     let mut figures = Vec::new();
     let mut all_ok = true;
+    let mut long_enough = true;
     let (mut steps, mut t_end) = (0u64, 0.0f64);
     let mut null = NullSink::new();
     for (i, (sensors, (rate_name, pole_name))) in
@@ -281,17 +284,17 @@ pub(super) fn single_joint_sensors(
             .iter()
             .find(|z| z.re < p.re - 1e-9 * p.re.abs().max(1.0))
             .map_or(p.re - 1.0, |z| z.re);
-        let t1 = (18.4 / (p.re - next)).max(1.0);
+        let needed = 18.4 / (p.re - next);
         let window = if p.im.abs() > 0.0 {
             let half = core::f64::consts::PI / p.im.abs();
             half * (2.0 / half).ceil()
         } else {
             2.0
         };
-        let (t1, t2) = (
-            (t1 / cfg.dt).round() * cfg.dt,
-            ((t1 + window) / cfg.dt).round() * cfg.dt,
-        );
+        // The window ends with the run; it must start after the dominant mode dominates.
+        let t2 = (cfg.duration / cfg.dt).round() * cfg.dt;
+        let t1 = ((t2 - window).max(0.0) / cfg.dt).round() * cfg.dt;
+        long_enough &= t1 >= needed;
         let [a, b] = single_joint_run(cfg, *sensors, t2, [t1, t2], logged)?;
         let rate = (b / a).ln() / (t2 - t1);
         let rate_ok = ((rate - p.re) / p.re).abs() < 0.01;
@@ -300,7 +303,7 @@ pub(super) fn single_joint_sensors(
         let verdict_ok = if cl.is_stable() { b < 0.01 } else { b > 0.01 };
         all_ok &= rate_ok && verdict_ok;
         steps += (t2 / cfg.dt).round() as u64;
-        t_end = t_end.max(t2);
+        t_end = t2;
         figures.push((rate_name, rate));
         figures.push((pole_name, p.re));
         progress((i + 1) as f64, 4.0)?;
@@ -315,8 +318,9 @@ pub(super) fn single_joint_sensors(
         check: "stable_combinations",
         value: stable as f64,
         criterion: Some((
-            "unstable combinations grow at their rightmost pole's rate (1 %), stable ones converge",
-            all_ok,
+            "unstable combinations grow at their rightmost pole's rate (1 %), stable ones \
+             converge at it (needs a duration long enough for the dominant modes, >= 36 s)",
+            all_ok && long_enough,
         )),
         figures,
         steps,

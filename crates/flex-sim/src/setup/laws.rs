@@ -1,9 +1,9 @@
 //! The laws of a setup by their snake_case kind, and the initial state.
 
 use flex_ctrl::{
-    CancellingPd, ElasticDrives, ElasticLaw, FeedbackLinearization, Feedforward, FlGains,
-    GravityCancellation, LinearTracking, MotorPd, PdConstantGravity, PdGains, PdOnlineGravity,
-    PdQuasiStatic, ReferenceSample,
+    CancellingPd, CompositeControl, ElasticDrives, ElasticLaw, FeedbackLinearization, Feedforward,
+    FlGains, GravityCancellation, LinearTracking, MotorPd, PdConstantGravity, PdGains,
+    PdOnlineGravity, PdQuasiStatic, ReferenceSample,
 };
 use flex_dyn::Model;
 
@@ -46,6 +46,7 @@ pub(super) const ELASTIC_LAWS: &[&str] = &[
     "pd_quasi_static",
     "feedback_linearization",
     "linear_tracking",
+    "composite_control",
 ];
 
 pub(super) fn elastic_law(
@@ -127,6 +128,11 @@ pub(super) fn elastic_law(
         "linear_tracking" => {
             needs_reference("linear_tracking")?;
             Box::new(at(key, LinearTracking::new(model, drives, &pd()?))?)
+        }
+        "composite_control" => {
+            needs_reference("composite_control")?;
+            let zeta = positive("controller.zeta", c.zeta.unwrap_or(0.7))?;
+            Box::new(at(key, CompositeControl::new(model, drives, &pd()?, zeta))?)
         }
         other => {
             let known = other.ends_with("_cancellation") || other.ends_with("_fl");

@@ -204,6 +204,9 @@ pub struct ControllerSpec {
     /// derivatives are used).
     #[serde(default)]
     pub stiffness_reference: Option<ProfileSpec>,
+    /// `composite_control`: the damping ratio ζ of the fast joint-torque dynamics (default 0.7).
+    #[serde(default)]
+    pub zeta: Option<f64>,
     /// The set-point of a regulator (default: the reference's final value, or the initial q).
     #[serde(default)]
     pub target: Option<Values>,
