@@ -105,7 +105,7 @@ fn every_compute_is_allocation_free() {
 }
 
 #[test]
-fn composite_control_and_damped_cancellation_are_allocation_free() {
+fn laws_with_spring_damping_are_allocation_free() {
     use flex_ctrl::{Command, CompositeControl, ElasticLaw};
     let model = samples::panda_arm().unwrap();
     let n = model.nv();
@@ -137,6 +137,20 @@ fn composite_control_and_damped_cancellation_are_allocation_free() {
     )
     .unwrap();
     let mut gc = GravityCancellation::new(&model, &drives).unwrap();
+    let mut fl3 = FeedbackLinearization::new(
+        &model,
+        &drives,
+        &FlGains::third_order_from_pole(n, 10.0).unwrap(),
+    )
+    .unwrap();
+    fl3.compute(&s, &r).unwrap();
+    assert_eq!(
+        count(|| {
+            fl3.compute(&s, &r).unwrap();
+            fl3.compute_with_input(&s, &v).unwrap();
+        }),
+        0
+    );
     let mut tau = vec![0.0; n];
     let cmd = Command::at(0.0).with_reference(r);
     cc.compute(&s, &r).unwrap();

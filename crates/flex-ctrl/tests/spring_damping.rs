@@ -91,7 +91,22 @@ fn laws_derived_for_zero_spring_damping_reject_it() {
         matches!(&e, CtrlError::InvalidParameter { what, .. } if what.contains("joint 1")),
         "{e}"
     );
-    assert!(e.to_string().contains("relative degree"), "{e}");
+    assert!(e.to_string().contains("some joints only"), "{e}");
+    // D on every joint: relative degree 3, third-order gains required (and only then).
+    let all = d.clone().with_spring_damping(&[2.0, 3.0]).unwrap();
+    let e = FeedbackLinearization::new(&model, &all, &FlGains::from_pole(2, 10.0).unwrap())
+        .unwrap_err();
+    assert!(e.to_string().contains("relative degree is 3"), "{e}");
+    let third = FlGains::third_order_from_pole(2, 10.0).unwrap();
+    assert_eq!(third.order(), 3);
+    FeedbackLinearization::new(&model, &all, &third).unwrap();
+    let none = ElasticDrives::uniform(2, 0.5, 1000.0, 0.0, 0.0).unwrap();
+    let e = FeedbackLinearization::new(&model, &none, &third).unwrap_err();
+    assert!(e.to_string().contains("third-order gains"), "{e}");
+    assert!(
+        FlGains::third_order(&[10.0], &[1.0], &[1.0]).is_err(),
+        "K2 K1 > K0 required"
+    );
     let e = Feedforward::new(&model, &d).unwrap_err();
     assert!(e.to_string().contains("DampedFeedforward"), "{e}");
 }

@@ -839,7 +839,10 @@ class FeedbackLinearization:
 
     Makes q^(4) = v with v = q_d^(4) + K3 e^(3) + K2 e^(2) + K1 e^(1) + K0 e, e = q_d - q.
     Give either ``lam`` (all four poles at -lam) or ``gains=(k0, k1, k2, k3)`` (each a
-    scalar or (nv,)), checked Hurwitz (else ``ValueError``).
+    scalar or (nv,)), checked Hurwitz (else ``ValueError``). For drives with spring damping
+    on every joint the relative degree is 3: the law makes q^(3) = v,
+    v = q_d^(3) + K2 e^(2) + K1 e^(1) + K0 e, with ``lam`` (three poles at -lam) or
+    ``gains=(k0, k1, k2)``; spring damping on some joints only raises ``ValueError``.
     """
 
     def __new__(
@@ -847,7 +850,7 @@ class FeedbackLinearization:
         model: Model,
         drives: ElasticDrives,
         lam: float | None = None,
-        gains: tuple[_Param, _Param, _Param, _Param] | None = None,
+        gains: tuple[_Param, _Param, _Param, _Param] | tuple[_Param, _Param, _Param] | None = None,
     ) -> FeedbackLinearization: ...
     @property
     def nv(self) -> int:

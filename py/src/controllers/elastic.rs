@@ -155,31 +155,44 @@ motor_pd_class! {
 
 // ----- tracking ---------------------------------------------------------------------------
 
-fn fl_gains(
+/// The gains of feedback linearization: all poles at −lam (of order 4, or 3 for drives with
+/// spring damping, `damped`), or explicit gains (k0, k1, k2, k3), or (k0, k1, k2) for the
+/// third-order law.
+pub(super) fn fl_gains(
     py: Python<'_>,
     n: usize,
     lam: Option<f64>,
     gains: Option<&Bound<'_, PyAny>>,
+    damped: bool,
 ) -> PyResult<FlGains> {
     match (lam, gains) {
+        (Some(lam), None) if damped => FlGains::third_order_from_pole(n, lam).or_raise(py),
         (Some(lam), None) => FlGains::from_pole(n, lam).or_raise(py),
         (None, Some(gains)) => {
             let items: Vec<Bound<'_, PyAny>> = gains
                 .try_iter()
                 .map_err(|_| PyTypeError::new_err("gains: expected a sequence (k0, k1, k2, k3)"))?
                 .collect::<PyResult<_>>()?;
-            let [k0, k1, k2, k3]: [Bound<'_, PyAny>; 4] =
-                items.try_into().map_err(|v: Vec<_>| {
-                    PyValueError::new_err(format!(
-                        "gains: expected 4 entries (k0, k1, k2, k3), got {}",
-                        v.len()
-                    ))
-                })?;
-            let k0 = scalar_or_vector(&k0, "k0", n)?;
-            let k1 = scalar_or_vector(&k1, "k1", n)?;
-            let k2 = scalar_or_vector(&k2, "k2", n)?;
-            let k3 = scalar_or_vector(&k3, "k3", n)?;
-            FlGains::new(&k0, &k1, &k2, &k3).or_raise(py)
+            match items.as_slice() {
+                [k0, k1, k2] => {
+                    let k0 = scalar_or_vector(k0, "k0", n)?;
+                    let k1 = scalar_or_vector(k1, "k1", n)?;
+                    let k2 = scalar_or_vector(k2, "k2", n)?;
+                    FlGains::third_order(&k0, &k1, &k2).or_raise(py)
+                }
+                [k0, k1, k2, k3] => {
+                    let k0 = scalar_or_vector(k0, "k0", n)?;
+                    let k1 = scalar_or_vector(k1, "k1", n)?;
+                    let k2 = scalar_or_vector(k2, "k2", n)?;
+                    let k3 = scalar_or_vector(k3, "k3", n)?;
+                    FlGains::new(&k0, &k1, &k2, &k3).or_raise(py)
+                }
+                other => Err(PyValueError::new_err(format!(
+                    "gains: expected 4 entries (k0, k1, k2, k3), or 3 (k0, k1, k2) for drives \
+                     with spring damping, got {}",
+                    other.len()
+                ))),
+            }
         }
         (None, None) => Err(PyValueError::new_err(
             "give either lam (all poles at -lam) or gains=(k0, k1, k2, k3)",

@@ -218,7 +218,7 @@ macro_rules! controller_class {
                 gains: Option<&Bound<'_, PyAny>>,
             ) {
                 let (m, drives) = model_and_drives(py, model, drives)?;
-                let gains = fl_gains(py, m.nv(), lam, gains)?;
+                let gains = fl_gains(py, m.nv(), lam, gains, drives.has_spring_damping())?;
                 let law = ($build)(&m, drives, &gains).or_raise(py)?;
                 Ok(Self::wrap(m.nv(), law))
             }

@@ -54,10 +54,14 @@ impl PdGains {
 }
 
 /// Gains K₀…K₃ of the linearized error dynamics e⁽⁴⁾ + K₃e⁽³⁾ + K₂ë + K₁ė + K₀e = 0 per joint,
-/// checked to make s⁴ + K₃s³ + K₂s² + K₁s + K₀ Hurwitz (Routh–Hurwitz).
+/// checked to make s⁴ + K₃s³ + K₂s² + K₁s + K₀ Hurwitz (Routh–Hurwitz) — or, for drives with
+/// spring damping (relative degree 3, 001 slides "Feedback linearization": "third-order
+/// decoupled differential relation"), K₀…K₂ of e⁽³⁾ + K₂ë + K₁ė + K₀e = 0
+/// ([`FlGains::third_order`], [`FlGains::third_order_from_pole`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlGains {
     k: [DVector<f64>; 4],
+    order: usize,
 }
 
 impl FlGains {
@@ -86,7 +90,59 @@ impl FlGains {
                 DVector::from_column_slice(k2),
                 DVector::from_column_slice(k3),
             ],
+            order: 4,
         })
+    }
+
+    /// Per-joint gains (K₀, K₁, K₂) of the third-order error dynamics
+    /// e⁽³⁾ + K₂ë + K₁ė + K₀e = 0 (relative degree 3: drives with spring damping), checked to
+    /// make s³ + K₂s² + K₁s + K₀ Hurwitz (all > 0, K₂K₁ > K₀).
+    ///
+    /// # Errors
+    /// [`CtrlError::DimensionMismatch`], or [`CtrlError::InvalidParameter`] if not Hurwitz.
+    pub fn third_order(k0: &[f64], k1: &[f64], k2: &[f64]) -> Result<Self> {
+        let n = k0.len();
+        for (what, x) in [("K1", k1), ("K2", k2)] {
+            check_size(what, n, x.len())?;
+        }
+        for (i, ((&a0, &a1), &a2)) in k0.iter().zip(k1).zip(k2).enumerate() {
+            let hurwitz = [a0, a1, a2].iter().all(|a| a.is_finite() && *a > 0.0) && a2 * a1 > a0;
+            if !hurwitz {
+                return Err(CtrlError::InvalidParameter {
+                    what: format!("third-order feedback-linearization gains of joint {i}"),
+                    value: a0,
+                    reason: "s³ + K₂s² + K₁s + K₀ is not Hurwitz",
+                });
+            }
+        }
+        Ok(Self {
+            k: [
+                DVector::from_column_slice(k0),
+                DVector::from_column_slice(k1),
+                DVector::from_column_slice(k2),
+                DVector::zeros(n),
+            ],
+            order: 3,
+        })
+    }
+
+    /// Third-order gains placing all three poles at s = −λ: (s + λ)³ = s³ + 3λs² + 3λ²s + λ³.
+    ///
+    /// # Errors
+    /// [`CtrlError::InvalidParameter`] unless λ is finite and > 0.
+    pub fn third_order_from_pole(n: usize, lambda: f64) -> Result<Self> {
+        let l = lambda;
+        Self::third_order(
+            &vec![l.powi(3); n],
+            &vec![3.0 * l * l; n],
+            &vec![3.0 * l; n],
+        )
+    }
+
+    /// The order of the error dynamics these gains make Hurwitz: 4 ([`FlGains::new`],
+    /// [`FlGains::from_pole`]) or 3 ([`FlGains::third_order`]).
+    pub fn order(&self) -> usize {
+        self.order
     }
 
     /// Gains placing all four poles at s = −λ: (s + λ)⁴ = s⁴ + 4λs³ + 6λ²s² + 4λ³s + λ⁴.
@@ -100,7 +156,7 @@ impl FlGains {
         )
     }
 
-    /// K₀ … K₃.
+    /// K₀ … K₃ (K₃ = 0 for third-order gains).
     pub fn gains(&self) -> &[DVector<f64>; 4] {
         &self.k
     }

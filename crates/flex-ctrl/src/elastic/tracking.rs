@@ -1,8 +1,9 @@
 //! Trajectory tracking for elastic joints (001 slides, "Trajectory Tracking",
 //! 001_531fe8eb57572bd9.txt; DESIGN §4):
 //!
-//! - [`FeedbackLinearization`] — exact linearization (relative degree 4 per joint) by static
-//!   state feedback, q̈ and q⁽³⁾ from the state, torque from one high-order RNEA:
+//! - [`FeedbackLinearization`] — exact linearization (relative degree 4 per joint; 3 with
+//!   spring damping, see [`FeedbackLinearization::new`]) by static state feedback, q̈ and q⁽³⁾
+//!   from the state, torque from one high-order RNEA:
 //!   `u = τ_rnea(q, q̇, q̈) + D_q q̇ + D_θ θ̇ + B q̈ + B K⁻¹[τ̈_rnea(q, q̇, q̈, q⁽³⁾, v) + D_q q⁽³⁾]`,
 //!   `v = q_d⁽⁴⁾ + K₃e⁽³⁾ + K₂ë + K₁ė + K₀e`, e = q_d − q;
 //! - [`Feedforward`] — the nominal τ_d, θ_d, θ̇_d along q_d(t) ("computed torque" of the
@@ -13,14 +14,14 @@
 //! The formulas: from (1), τ_rnea(q, q̇, q̈) + D_q q̇ = K(θ − q); differentiating twice,
 //! θ̈ = q̈ + K⁻¹(τ̈_rnea + D_q q⁽³⁾); substituting in (2) gives the torque above.
 
-use flex_dyn::{Data, Model, rnea_derivatives};
+use flex_dyn::{Data, Model, rnea_derivatives, rnea_first_derivative};
 use nalgebra::DVector;
 
 use crate::check::{check_input, check_output, check_size, getters, izip};
 use crate::elastic::drives::ElasticDrives;
 use crate::elastic::gains::{FlGains, PdGains};
 use crate::elastic::state::{ElasticRobot, ElasticState, LinkWork};
-use crate::error::Result;
+use crate::error::{CtrlError, Result};
 
 /// A reference link trajectory sample q_d and its first four time derivatives (each size nv).
 #[derive(Debug, Clone, Copy)]
@@ -49,7 +50,8 @@ impl Reference<'_> {
 }
 
 /// Feedback linearization of the elastic-joint robot (1–2) (001 slides, "Feedback
-/// linearization", relative degree 4 per joint): makes q⁽⁴⁾ = v with
+/// linearization", relative degree 4 per joint; with spring damping 3, q⁽³⁾ = v, as
+/// described at [`FeedbackLinearization::new`]): makes q⁽⁴⁾ = v with
 /// v = q_d⁽⁴⁾ + K₃(q_d⁽³⁾ − q⁽³⁾) + K₂(q̈_d − q̈) + K₁(q̇_d − q̇) + K₀(q_d − q), so the tracking
 /// error decays exponentially. q̈ and q⁽³⁾ are computed from the state (q, θ, q̇, θ̇) through
 /// (1) and its derivative; the torque needs one high-order RNEA (DESIGN §4 formula, with the
@@ -66,19 +68,57 @@ pub struct FeedbackLinearization {
 impl FeedbackLinearization {
     /// Build the law.
     ///
+    /// Without spring damping the relative degree is 4 and `gains` must be of order 4
+    /// ([`FlGains::new`], [`FlGains::from_pole`]). With spring damping D > 0 on every joint
+    /// the torque enters q⁽³⁾ through D(θ̈ − q̈): the relative degree is 3 (001 slides,
+    /// "Feedback linearization": "third-order decoupled differential relation between new
+    /// input v and q ..., leaving N-dimensional unobservable (asymptotically stable) dynamics"),
+    /// the law makes q⁽³⁾ = v exactly and `gains` must be of order 3
+    /// ([`FlGains::third_order_from_pole`]). From the link equation differentiated once,
+    /// τ̇_rnea(q, q̇, q̈, v) + D_q q̈ = K(θ̇ − q̇) + D(θ̈ − q̈), so
+    ///
+    /// ```text
+    /// θ̈ = q̈ + D⁻¹[τ̇_rnea(q, q̇, q̈, v) + D_q q̈ − K(θ̇ − q̇)]
+    /// τ  = B θ̈ + D_θ θ̇ + D(θ̇ − q̇) + K(θ − q)
+    /// v  = q_d⁽³⁾ + K₂(q̈_d − q̈) + K₁(q̇_d − q̇) + K₀(q_d − q)
+    /// ```
+    ///
+    /// (one first-order high-order RNEA pass); θ is then the state of the stable internal
+    /// dynamics, and only the link motion is linearized.
+    ///
     /// # Errors
-    /// Sizes that do not fit, and [`crate::CtrlError::InvalidParameter`] for drives with spring
-    /// damping D ≠ 0: with D the relative degree drops from 4 to 3 (τ enters q⁽³⁾ through
-    /// D(θ̈ − q̈)) and only an input–output linearization with internal dynamics exists (001
-    /// slides, "Feedback linearization"), which this law does not implement.
+    /// Sizes that do not fit; [`crate::CtrlError::InvalidParameter`] when the order of `gains`
+    /// does not match the drives, or when only some joints have spring damping (the decoupling
+    /// matrix M⁻¹DB⁻¹ is then singular and no static feedback linearizes the robot).
     pub fn new(model: &Model, drives: &ElasticDrives, gains: &FlGains) -> Result<Self> {
-        drives.require_no_spring_damping(
-            "feedback linearization (relative degree 4) is derived for D = 0; with spring \
-             damping the relative degree is 3 (001 slides) — use LinearTracking or \
-             TorqueTracking, whose feedforward integrates the internal dynamics",
-        )?;
-        let robot = ElasticRobot::new(model, drives)?;
         let n = model.nv();
+        let damped = drives.spring_damping().iter().filter(|d| **d > 0.0).count();
+        match (damped, gains.order()) {
+            (0, 4) => {}
+            (d, 3) if d == n && n > 0 => {}
+            (0, _) => {
+                return Err(CtrlError::InvalidParameter {
+                    what: "feedback-linearization gains".into(),
+                    value: gains.order() as f64,
+                    reason: "third-order gains are for drives with spring damping on every \
+                             joint; without it the relative degree is 4 (FlGains::from_pole)",
+                });
+            }
+            (d, _) if d == n => {
+                return Err(CtrlError::InvalidParameter {
+                    what: "feedback-linearization gains".into(),
+                    value: gains.order() as f64,
+                    reason: "with spring damping the relative degree is 3 (001 slides): give \
+                             third-order gains (FlGains::third_order_from_pole)",
+                });
+            }
+            _ => drives.require_no_spring_damping(
+                "spring damping on some joints only: the decoupling matrix M⁻¹DB⁻¹ is \
+                 singular, no static feedback linearizes the robot (give D > 0 on every \
+                 joint or on none)",
+            )?,
+        }
+        let robot = ElasticRobot::new(model, drives)?;
         check_size("gains", n, gains.gains()[0].len())?;
         Ok(Self {
             robot,
@@ -100,7 +140,9 @@ impl FeedbackLinearization {
         s.check(n)?;
         check_input("v", v, n)?;
         self.work.link_acceleration(&self.robot, s)?;
-        self.work.link_jerk(&self.robot, s)?;
+        if self.gains.order() == 4 {
+            self.work.link_jerk(&self.robot, s)?;
+        }
         self.v.copy_from_slice(v);
         self.torque(s)
     }
@@ -112,6 +154,9 @@ impl FeedbackLinearization {
         s.check(n)?;
         r.check(n)?;
         self.work.link_acceleration(&self.robot, s)?;
+        if self.gains.order() == 3 {
+            return self.torque_third_order(s, Some(r));
+        }
         self.work.link_jerk(&self.robot, s)?;
         let [k0, k1, k2, k3] = self.gains.gains();
         let w = &self.work;
@@ -131,7 +176,65 @@ impl FeedbackLinearization {
         self.torque(s)
     }
 
+    /// The relative-degree-3 law (drives with spring damping, [`Self::new`]): v from the
+    /// reference (or the given v when `r` is `None`), then the torque. Needs q̈ in `work`.
+    fn torque_third_order(
+        &mut self,
+        s: &ElasticState<'_>,
+        r: Option<&Reference<'_>>,
+    ) -> Result<&DVector<f64>> {
+        if let Some(r) = r {
+            let [k0, k1, k2, _] = self.gains.gains();
+            for (v, (qd, dqd, ddqd, d3qd), (q, dq, ddq), (k0, k1, k2)) in izip!(
+                self.v.as_mut_slice().iter_mut(),
+                izip!(r.q, r.dq, r.ddq, r.d3q),
+                izip!(s.q, s.dq, self.work.qdd.as_slice().iter()),
+                izip!(
+                    k0.as_slice().iter(),
+                    k1.as_slice().iter(),
+                    k2.as_slice().iter()
+                ),
+            ) {
+                *v = d3qd + k2 * (ddqd - ddq) + k1 * (dqd - dq) + k0 * (qd - q);
+            }
+        }
+        // q⁽³⁾ = v: what the law imposes (the jerk depends on τ, not on the state alone).
+        self.work.q3.copy_from(&self.v);
+        rnea_first_derivative(
+            &self.robot.model,
+            &mut self.work.data,
+            s.q,
+            s.dq,
+            self.work.qdd.as_slice(),
+            self.v.as_slice(),
+        )?;
+        let dr = &self.robot.drives;
+        for (t, (b, k, d_q, d_th, ds), (q, th, v, w), (qdd, dtau)) in izip!(
+            self.tau.as_mut_slice().iter_mut(),
+            izip!(
+                dr.motor_inertia().as_slice().iter(),
+                dr.stiffness().as_slice().iter(),
+                dr.link_damping().as_slice().iter(),
+                dr.motor_damping().as_slice().iter(),
+                dr.spring_damping().as_slice().iter()
+            ),
+            izip!(s.q, s.theta, s.dq, s.dtheta),
+            izip!(
+                self.work.qdd.as_slice().iter(),
+                self.work.data.dtau.as_slice().iter()
+            ),
+        ) {
+            let thdd = qdd + (dtau + d_q * qdd - k * (w - v)) / ds;
+            *t = b * thdd + d_th * w + ds * (w - v) + k * (th - q);
+        }
+        check_output("torque", &self.tau)?;
+        Ok(&self.tau)
+    }
+
     fn torque(&mut self, s: &ElasticState<'_>) -> Result<&DVector<f64>> {
+        if self.gains.order() == 3 {
+            return self.torque_third_order(s, None);
+        }
         let d = rnea_derivatives(
             &self.robot.model,
             &mut self.work.data,
@@ -167,7 +270,8 @@ impl FeedbackLinearization {
     getters! {
         /// q̈ computed from the state by the last call.
         pub fn link_acceleration -> DVector<f64> = work.qdd;
-        /// q⁽³⁾ computed from the state by the last call.
+        /// q⁽³⁾ computed from the state by the last call (with spring damping: the q⁽³⁾ = v
+        /// the law imposes).
         pub fn link_jerk -> DVector<f64> = work.q3;
         /// The new input v of the last call.
         pub fn new_input -> DVector<f64> = v;

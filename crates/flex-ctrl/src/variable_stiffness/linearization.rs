@@ -38,6 +38,14 @@ impl VsGains {
     /// [`CtrlError::DimensionMismatch`]; [`CtrlError::InvalidParameter`] when a chain is not
     /// Hurwitz.
     pub fn new(position: &FlGains, pk0: &[f64], pk1: &[f64]) -> Result<Self> {
+        if position.order() != 4 {
+            return Err(CtrlError::InvalidParameter {
+                what: "position gains".into(),
+                value: position.order() as f64,
+                reason: "the position chain of the 002 slides has relative degree 4: give \
+                         fourth-order gains (FlGains::new / from_pole)",
+            });
+        }
         let n = position.gains()[0].len();
         for (what, x) in [("P_k0", pk0), ("P_k1", pk1)] {
             check_size(what, n, x.len())?;

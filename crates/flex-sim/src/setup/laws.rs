@@ -100,7 +100,12 @@ pub(super) fn elastic_law(
             let gains = match (c.poles, &c.gains) {
                 (Some(l), None) => at(
                     "controller.poles",
-                    FlGains::from_pole(n, positive("controller.poles", l)?),
+                    if drives.has_spring_damping() {
+                        // Relative degree 3 with spring damping (001 slides).
+                        FlGains::third_order_from_pole(n, positive("controller.poles", l)?)
+                    } else {
+                        FlGains::from_pole(n, positive("controller.poles", l)?)
+                    },
                 )?,
                 (None, Some([k0, k1, k2, k3])) => {
                     let g =

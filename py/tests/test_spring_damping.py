@@ -1,4 +1,4 @@
-"""fj.CompositeControl: the composite control of the 001 slides' singular perturbation model."""
+"""The laws for drives with spring damping (001 slides): composite control and FL of relative degree 3."""
 
 from __future__ import annotations
 
@@ -49,3 +49,18 @@ def test_bad_arguments_raise() -> None:
     law = fj.CompositeControl(model, drives, 100.0, 20.0)
     with pytest.raises(ValueError):
         law.compute([np.nan, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], np.zeros((5, 2)))
+
+
+def test_feedback_linearization_with_spring_damping_is_third_order() -> None:
+    model = fj.Model.two_link()
+    damped = fj.ElasticDrives.uniform(2, 0.05, 200.0, d_spring=0.5)
+    ref = fj.Reference.sines([-0.5, 0.8], [0.5, 0.4], [1.0 / (2 * np.pi), 1.5 / (2 * np.pi)], [0.0, 1.0])
+    law = fj.FeedbackLinearization(model, damped, lam=10.0)
+    run = fj.Simulation(model, damped, law, reference=ref).run(4.0)
+    late = run["t"] >= 3.0
+    assert np.abs(run["q"][late] - run["ref_q"][late]).max() < 1e-8
+    fj.FeedbackLinearization(model, damped, gains=(1000.0, 300.0, 30.0))
+    with pytest.raises(ValueError, match="relative degree is 3"):
+        fj.FeedbackLinearization(model, damped, gains=(1e4, 4e3, 600.0, 40.0))
+    with pytest.raises(ValueError, match="some joints only"):
+        fj.FeedbackLinearization(model, fj.ElasticDrives([0.05, 0.05], [200.0, 200.0], d_spring=[0.5, 0.0]), lam=10.0)
