@@ -306,6 +306,7 @@ impl ReferenceSignal for TrajectoryLog {
             theta: 0,
             tau: 0,
             stiffness: 0,
+            tau_j: 0,
         }
     }
 

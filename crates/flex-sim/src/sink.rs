@@ -3,8 +3,11 @@
 //!
 //! A record is a flat snapshot of one system at one simulated time: link positions `q` and
 //! velocities `dq`, motor positions `theta` and velocities `dtheta`, motor torques `tau`
-//! (the plant input) and transmission `stiffness` σ = ∂τ_e/∂φ (DESIGN §2.5). For antagonistic
-//! joints the motor-side slices list all first motors, then all second motors (DESIGN §6).
+//! (the plant input), transmission `stiffness` σ = ∂τ_e/∂φ (DESIGN §2.5), and the joint torque
+//! `tau_j` τ_J a joint torque sensor measures with its rate `dtau_j` τ̇_J (001 slides,
+//! Full-state feedback: τ_J = K(θ − q)). For antagonistic joints the motor-side slices (and
+//! the per-spring `stiffness`, `tau_j`, `dtau_j`) list all first motors, then all second
+//! motors (DESIGN §6).
 //! The sizes are whatever the plant reports in [`SampleDims`]; a slice that does not apply is
 //! empty.
 //!
@@ -55,7 +58,7 @@ impl Channel {
     }
 }
 
-/// The six flat fields of a record, in their canonical order.
+/// The eight flat fields of a record, in their canonical order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Field {
     /// Link positions q.
@@ -70,20 +73,31 @@ pub enum Field {
     Tau,
     /// Transmission stiffness σ = ∂τ_e/∂φ (per transmission, or per joint for a total stiffness).
     Stiffness,
+    /// Joint torque τ_J, the torque a joint torque sensor between spring and link measures
+    /// (001 slides, Full-state feedback: τ_J = K(θ − q)): the spring torque acting on the link,
+    /// τ_J,i = −τ_e,i(φᵢ) with φᵢ = q − θᵢ, without the spring damper term Dᵢ(θ̇ᵢ − q̇); one per
+    /// spring (same order as σ; antagonistic: all first motors, then all second motors).
+    TauJ,
+    /// Rate of the joint torque τ̇_J = σ(φ)(θ̇ − q̇) (variable stiffness: k̇(θ − q) + k(θ̇ − q̇));
+    /// same order as τ_J.
+    DtauJ,
 }
 
 impl Field {
     /// All fields, in the order they appear in a record and in the MCAP JSON messages.
-    pub const ALL: [Field; 6] = [
+    pub const ALL: [Field; 8] = [
         Field::Q,
         Field::Dq,
         Field::Theta,
         Field::Dtheta,
         Field::Tau,
         Field::Stiffness,
+        Field::TauJ,
+        Field::DtauJ,
     ];
 
-    /// The JSON key: `"q"`, `"dq"`, `"theta"`, `"dtheta"`, `"tau"` or `"stiffness"`.
+    /// The JSON key: `"q"`, `"dq"`, `"theta"`, `"dtheta"`, `"tau"`, `"stiffness"`, `"tau_j"`
+    /// or `"dtau_j"`.
     pub fn name(self) -> &'static str {
         match self {
             Field::Q => "q",
@@ -92,6 +106,8 @@ impl Field {
             Field::Dtheta => "dtheta",
             Field::Tau => "tau",
             Field::Stiffness => "stiffness",
+            Field::TauJ => "tau_j",
+            Field::DtauJ => "dtau_j",
         }
     }
 }
@@ -131,7 +147,8 @@ impl Meta {
     }
 }
 
-/// One snapshot handed to a sink: channel, simulated time and the six flat fields (borrowed).
+/// One snapshot handed to a sink: channel, simulated time and the eight flat fields
+/// (borrowed).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Record<'a> {
     /// Which stream.
@@ -150,6 +167,11 @@ pub struct Record<'a> {
     pub tau: &'a [f64],
     /// Transmission stiffness σ.
     pub stiffness: &'a [f64],
+    /// Joint torque τ_J = −τ_e(φ) (= K(θ − q) for linear springs; 001 slides, Full-state
+    /// feedback), per spring, without the spring damper term ([`Field::TauJ`]).
+    pub tau_j: &'a [f64],
+    /// Joint torque rate τ̇_J = σ(φ)(θ̇ − q̇), per spring ([`Field::DtauJ`]).
+    pub dtau_j: &'a [f64],
 }
 
 impl<'a> Record<'a> {
@@ -162,6 +184,8 @@ impl<'a> Record<'a> {
             Field::Dtheta => self.dtheta,
             Field::Tau => self.tau,
             Field::Stiffness => self.stiffness,
+            Field::TauJ => self.tau_j,
+            Field::DtauJ => self.dtau_j,
         }
     }
 
@@ -181,7 +205,7 @@ impl<'a> Record<'a> {
 }
 
 /// Sizes of the logged fields of a plant or reference (`dq` has the size of `q`, `dtheta` the
-/// size of `theta`).
+/// size of `theta`, `dtau_j` the size of `tau_j`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct SampleDims {
     /// Entries of `q` and `dq`.
@@ -192,29 +216,34 @@ pub struct SampleDims {
     pub tau: usize,
     /// Entries of `stiffness`.
     pub stiffness: usize,
+    /// Entries of `tau_j` and `dtau_j`: one per spring (m·n, like `stiffness`), 0 where there
+    /// is no joint torque (references).
+    pub tau_j: usize,
 }
 
 impl SampleDims {
-    /// Dimensions of an n-joint elastic-joint robot: q, θ, τ, σ all of size n (model (1–2) of
-    /// 000_daacad520e10b47d.txt).
+    /// Dimensions of an n-joint elastic-joint robot: q, θ, τ, σ, τ_J all of size n (model
+    /// (1–2) of 000_daacad520e10b47d.txt).
     pub fn elastic(n: usize) -> Self {
         SampleDims {
             q: n,
             theta: n,
             tau: n,
             stiffness: n,
+            tau_j: n,
         }
     }
 
     /// Dimensions of an n-joint antagonistic robot (two motors per joint, Sect. 5–6 of
-    /// 000_daacad520e10b47d.txt): q of size n, θ and τ of size 2n, σ of size 2n (one per
-    /// transmission, first motors then second motors).
+    /// 000_daacad520e10b47d.txt): q of size n, θ and τ of size 2n, σ and τ_J of size 2n (one
+    /// per transmission, first motors then second motors).
     pub fn antagonistic(n: usize) -> Self {
         SampleDims {
             q: n,
             theta: 2 * n,
             tau: 2 * n,
             stiffness: 2 * n,
+            tau_j: 2 * n,
         }
     }
 
@@ -225,11 +254,12 @@ impl SampleDims {
             Field::Theta | Field::Dtheta => self.theta,
             Field::Tau => self.tau,
             Field::Stiffness => self.stiffness,
+            Field::TauJ | Field::DtauJ => self.tau_j,
         }
     }
 }
 
-/// Mutable views of the six fields, filled in by a plant's `observe` (or a reference). The
+/// Mutable views of the eight fields, filled in by a plant's `observe` (or a reference). The
 /// slices have exactly the sizes of the plant's [`SampleDims`].
 #[derive(Debug)]
 pub struct SampleMut<'a> {
@@ -245,6 +275,10 @@ pub struct SampleMut<'a> {
     pub tau: &'a mut [f64],
     /// Transmission stiffness σ.
     pub stiffness: &'a mut [f64],
+    /// Joint torque τ_J ([`Field::TauJ`]).
+    pub tau_j: &'a mut [f64],
+    /// Joint torque rate τ̇_J ([`Field::DtauJ`]).
+    pub dtau_j: &'a mut [f64],
 }
 
 /// An owned snapshot buffer, allocated once from [`SampleDims`] and reused for every sample.
@@ -257,6 +291,8 @@ pub struct Sample {
     dtheta: Vec<f64>,
     tau: Vec<f64>,
     stiffness: Vec<f64>,
+    tau_j: Vec<f64>,
+    dtau_j: Vec<f64>,
 }
 
 impl Sample {
@@ -270,6 +306,8 @@ impl Sample {
             dtheta: vec![0.0; dims.theta],
             tau: vec![0.0; dims.tau],
             stiffness: vec![0.0; dims.stiffness],
+            tau_j: vec![0.0; dims.tau_j],
+            dtau_j: vec![0.0; dims.tau_j],
         }
     }
 
@@ -287,6 +325,8 @@ impl Sample {
             dtheta: &mut self.dtheta,
             tau: &mut self.tau,
             stiffness: &mut self.stiffness,
+            tau_j: &mut self.tau_j,
+            dtau_j: &mut self.dtau_j,
         }
     }
 
@@ -301,6 +341,8 @@ impl Sample {
             dtheta: &self.dtheta,
             tau: &self.tau,
             stiffness: &self.stiffness,
+            tau_j: &self.tau_j,
+            dtau_j: &self.dtau_j,
         }
     }
 }
@@ -497,14 +539,14 @@ impl Series {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ChannelLog {
     t: Vec<f64>,
-    fields: [Series; 6],
+    fields: [Series; 8],
 }
 
 impl ChannelLog {
     /// An empty log (usable in `const`/`static` contexts).
     pub const EMPTY: ChannelLog = ChannelLog {
         t: Vec::new(),
-        fields: [Series::EMPTY; 6],
+        fields: [Series::EMPTY; 8],
     };
 
     /// Number of records.
@@ -554,6 +596,14 @@ impl ChannelLog {
     pub fn stiffness(&self) -> &Series {
         self.field(Field::Stiffness)
     }
+    /// Joint torque τ_J ([`Field::TauJ`]).
+    pub fn tau_j(&self) -> &Series {
+        self.field(Field::TauJ)
+    }
+    /// Joint torque rate τ̇_J ([`Field::DtauJ`]).
+    pub fn dtau_j(&self) -> &Series {
+        self.field(Field::DtauJ)
+    }
 
     /// Appends a record (its channel is not checked). Field widths must stay constant.
     pub fn push(&mut self, record: &Record<'_>) -> Result<()> {
@@ -581,6 +631,8 @@ fn field_index(field: Field) -> usize {
         Field::Dtheta => 3,
         Field::Tau => 4,
         Field::Stiffness => 5,
+        Field::TauJ => 6,
+        Field::DtauJ => 7,
     }
 }
 

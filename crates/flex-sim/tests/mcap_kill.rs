@@ -77,6 +77,8 @@ fn kill_writer_child() {
             dtheta: &[],
             tau: &v.tau,
             stiffness: &v.stiffness,
+            tau_j: &[],
+            dtau_j: &[],
         })
         .unwrap();
         sink.record(&Record {
@@ -88,6 +90,8 @@ fn kill_writer_child() {
             dtheta: &[],
             tau: &[],
             stiffness: &[],
+            tau_j: &[],
+            dtau_j: &[],
         })
         .unwrap();
         if sink.flush_count() > reported {

@@ -222,7 +222,17 @@ fn round_trip_of_a_twin_run() {
     let keys: Vec<&String> = robot_json.as_object().unwrap().keys().collect();
     assert_eq!(
         keys,
-        ["dq", "dtheta", "q", "stiffness", "t", "tau", "theta"]
+        [
+            "dq",
+            "dtau_j",
+            "dtheta",
+            "q",
+            "stiffness",
+            "t",
+            "tau",
+            "tau_j",
+            "theta"
+        ]
     );
     assert!(robot_json["t"].is_number());
     let ref_json: serde_json::Value = serde_json::from_slice(&raw["/reference"]).unwrap();
@@ -257,6 +267,8 @@ fn record<'a>(channel: Channel, t: f64, q: &'a [f64]) -> Record<'a> {
         dtheta: &[],
         tau: &[],
         stiffness: &[],
+        tau_j: &[],
+        dtau_j: &[],
     }
 }
 

@@ -40,6 +40,7 @@ impl Plant for Oscillator {
             theta: 0,
             tau: 1,
             stiffness: 0,
+            tau_j: 0,
         }
     }
     fn observe(&mut self, _t: f64, x: &[f64], u: &[f64], out: SampleMut<'_>) -> Result<()> {

@@ -39,6 +39,7 @@ impl Plant for LoggingPlant {
             theta: 0,
             tau: 1,
             stiffness: 0,
+            tau_j: 0,
         }
     }
     fn observe(&mut self, _t: f64, x: &[f64], u: &[f64], out: SampleMut<'_>) -> Result<()> {
@@ -253,6 +254,7 @@ impl Plant for Pendulum {
             theta: 0,
             tau: 1,
             stiffness: 1,
+            tau_j: 0,
         }
     }
     fn observe(&mut self, _t: f64, x: &[f64], u: &[f64], out: SampleMut<'_>) -> Result<()> {

@@ -20,6 +20,8 @@ fn rec<'a>(channel: Channel, t: f64, q: &'a [f64], theta: &'a [f64]) -> Record<'
         dtheta: theta,
         tau: theta,
         stiffness: &[],
+        tau_j: &[],
+        dtau_j: &[],
     }
 }
 
@@ -130,5 +132,17 @@ fn channel_topics() {
     }
     assert_eq!(Channel::from_topic("/joint_states"), None);
     let names: Vec<&str> = Field::ALL.iter().map(|f| f.name()).collect();
-    assert_eq!(names, ["q", "dq", "theta", "dtheta", "tau", "stiffness"]);
+    assert_eq!(
+        names,
+        [
+            "q",
+            "dq",
+            "theta",
+            "dtheta",
+            "tau",
+            "stiffness",
+            "tau_j",
+            "dtau_j"
+        ]
+    );
 }

@@ -8,13 +8,13 @@ use serde::{Serialize, Serializer};
 use super::{JOINT_STATES_SCHEMA, REFERENCE_SCHEMA, SAMPLE_SCHEMA};
 use crate::sink::Record;
 
-/// Serializes a record as a `flexjoint.Sample` message, all seven fields.
+/// Serializes a record as a `flexjoint.Sample` message, all nine fields.
 pub(super) struct SampleOut<'a, 'b>(pub(super) &'a Record<'b>);
 
 impl Serialize for SampleOut<'_, '_> {
     fn serialize<S: Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
         let r = self.0;
-        let mut st = s.serialize_struct("Sample", 7)?;
+        let mut st = s.serialize_struct("Sample", 9)?;
         st.serialize_field("t", &r.t)?;
         st.serialize_field("q", r.q)?;
         st.serialize_field("dq", r.dq)?;
@@ -22,6 +22,8 @@ impl Serialize for SampleOut<'_, '_> {
         st.serialize_field("dtheta", r.dtheta)?;
         st.serialize_field("tau", r.tau)?;
         st.serialize_field("stiffness", r.stiffness)?;
+        st.serialize_field("tau_j", r.tau_j)?;
+        st.serialize_field("dtau_j", r.dtau_j)?;
         st.end()
     }
 }
@@ -32,7 +34,7 @@ pub(super) struct ReferenceOut<'a, 'b>(pub(super) &'a Record<'b>);
 impl Serialize for ReferenceOut<'_, '_> {
     fn serialize<S: Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
         let r = self.0;
-        let mut st = s.serialize_struct("Reference", 7)?;
+        let mut st = s.serialize_struct("Reference", 9)?;
         st.serialize_field("t", &r.t)?;
         for f in crate::sink::Field::ALL {
             let v = r.field(f);
@@ -129,7 +131,17 @@ pub(super) fn sample_schema(required_all: bool) -> serde_json::Value {
             "State of a simulated robot with elastic / variable-stiffness joints at one \
              simulated time (flexjoint, DESIGN §6). Antagonistic joints list motor-side arrays \
              as all first motors, then all second motors.",
-            json!(["t", "q", "dq", "theta", "dtheta", "tau", "stiffness"]),
+            json!([
+                "t",
+                "q",
+                "dq",
+                "theta",
+                "dtheta",
+                "tau",
+                "stiffness",
+                "tau_j",
+                "dtau_j"
+            ]),
         )
     } else {
         (
@@ -151,6 +163,11 @@ pub(super) fn sample_schema(required_all: bool) -> serde_json::Value {
             "dtheta": arr("Motor velocities dtheta/dt"),
             "tau": arr("Motor torques tau (plant input)"),
             "stiffness": arr("Transmission stiffness sigma = d tau_e / d phi"),
+            "tau_j": arr(
+                "Joint torque tau_J = -tau_e(phi), phi = q - theta, per spring (torque sensor; \
+                 tau_J = K (theta - q) for linear springs), without the spring damper term"
+            ),
+            "dtau_j": arr("Joint torque rate dtau_J/dt = sigma(phi) (dtheta - dq), per spring"),
         },
         "required": required,
     })

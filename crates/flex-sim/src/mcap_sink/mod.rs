@@ -8,19 +8,26 @@
 //!
 //! | topic | schema name | fields |
 //! | --- | --- | --- |
-//! | `/robot` | `flexjoint.Sample` | `t` (number, s), `q`, `dq`, `theta`, `dtheta`, `tau`, `stiffness` (arrays of numbers; all required) |
+//! | `/robot` | `flexjoint.Sample` | `t` (number, s), `q`, `dq`, `theta`, `dtheta`, `tau`, `stiffness`, `tau_j`, `dtau_j` (arrays of numbers; all required) |
 //! | `/twin` | `flexjoint.Sample` | the same, for the gravity-free twin |
-//! | `/reference` | `flexjoint.Reference` | `t` and those of the six arrays that apply (empty ones are omitted) |
+//! | `/reference` | `flexjoint.Reference` | `t` and those of the eight arrays that apply (empty ones are omitted) |
 //! | `/joint_states` | `foxglove.JointStates` | `timestamp` {`sec`, `nsec`}, `joints`: [{`name`, `position`, `velocity`}], from `/robot`'s `q`, `dq` |
+//!
+//! The arrays are the fields of [`Record`] ([`crate::Field`]). `tau_j` is the joint torque a
+//! torque sensor measures, τ_J = K(θ − q) for linear springs (001 slides, Full-state feedback),
+//! in general −τ_e(φ) per spring, without the spring damper term; `dtau_j` is its rate
+//! σ(φ)(θ̇ − q̇). Files written before these two arrays existed still read: a missing `tau_j` or
+//! `dtau_j` reads as an empty array.
 //!
 //! `foxglove.JointStates` follows the schema Foxglove publishes for it (foxglove-sdk
 //! `schemas/jsonschema/JointStates.json`): `timestamp` (`time`: `sec`, `nsec` integers) and
 //! `joints`, an array of `foxglove.JointState` objects with required `name` and optional numbers
 //! `position`, `velocity`, `acceleration`, `effort`. We publish `name`, `position` = q (link
 //! side) and `velocity` = q̇ (omitted if `dq` does not match `q` in size); we do not publish
-//! `effort`, because the motor torque τ is not the link-side joint torque τ_e(φ). The 3D panel
-//! poses a URDF from these joint names and positions; the plot panel can plot e.g.
-//! `/joint_states.joints[0].position` or `/robot.q[0]`.
+//! `effort`, because the motor torque τ is not the link-side joint torque (that is
+//! `/robot.tau_j`, one per spring). The 3D panel poses a URDF from these joint names and
+//! positions; the plot panel can plot e.g. `/joint_states.joints[0].position` or
+//! `/robot.q[0]`.
 //!
 //! Run metadata ([`Meta`]) is stored in every channel's metadata: `scenario`, `joint_names`
 //! (a JSON array of strings) and the `extra` pairs, plus `library`.

@@ -92,6 +92,11 @@ struct SampleIn {
     tau: Vec<f64>,
     #[serde(default)]
     stiffness: Vec<f64>,
+    // Absent in files written before τ_J was logged: read as empty.
+    #[serde(default)]
+    tau_j: Vec<f64>,
+    #[serde(default)]
+    dtau_j: Vec<f64>,
 }
 
 /// An MCAP file read back into per-channel records.
@@ -195,6 +200,8 @@ fn read_impl(path: &Path, lenient: bool) -> Result<McapLog> {
                 dtheta: &s.dtheta,
                 tau: &s.tau,
                 stiffness: &s.stiffness,
+                tau_j: &s.tau_j,
+                dtau_j: &s.dtau_j,
             };
             if let Some(c) = log.channels.get_mut(channel.index()) {
                 c.push(&rec)?;

@@ -13,6 +13,12 @@
 //! State x = (q, θ, q̇, θ̇) with θ, θ̇ of m·n entries, motor-major (motor i of joint j at
 //! i·n + j; DESIGN §6); input τ (m·n). The springs are a type parameter ([`Springs`]), so the
 //! linear elastic plant is compiled without dynamic calls.
+//!
+//! Besides the state, input and stiffness σᵢ(φᵢ), every record holds the joint torque a torque
+//! sensor measures, τ_J,i = −τ_e,i(φᵢ) (τ_J = K(θ − q) for linear springs; 001 slides,
+//! Full-state feedback), without the damper term Dᵢ(θ̇ᵢ − q̇), and its rate
+//! τ̇_J,i = σᵢ(φᵢ)(θ̇ᵢ − q̇) ([`Field::TauJ`](crate::Field::TauJ),
+//! [`Field::DtauJ`](crate::Field::DtauJ)), one per spring, motor-major like θ.
 
 use flex_ctrl::{
     ElasticDrives, NonlinearJoints, ReferenceSample, ReferenceTrajectory, Trajectory, VsaJoints,
@@ -177,19 +183,22 @@ pub struct JointPlant<S> {
 /// Elastic joints of constant stiffness, eqs. (1–2) of 000_daacad520e10b47d.txt with the
 /// spring damping D of the 001 slides:
 /// M(q)q̈ + c + g + D_q q̇ + D(q̇ − θ̇) + K(q − θ) = 0, B θ̈ + D_θ θ̇ + D(θ̇ − q̇) + K(θ − q) = τ.
-/// State x = (q, θ, q̇, θ̇) (4n), input τ (n).
+/// State x = (q, θ, q̇, θ̇) (4n), input τ (n); logged joint torque τ_J = K(θ − q) and
+/// τ̇_J = K(θ̇ − q̇).
 pub type ElasticPlant = JointPlant<LinearSprings>;
 
 /// Nonlinear flexible joints, eqs. (22–23) of 000_daacad520e10b47d.txt, n joints:
 /// M(q)q̈ + c + g + D_q q̇ + τ_e(φ) = 0, B θ̈ + D_θ θ̇ − τ_e(φ) = τ, φ = q − θ.
-/// State x = (q, θ, q̇, θ̇) (4n), input τ (n); logged stiffness σ(φ).
+/// State x = (q, θ, q̇, θ̇) (4n), input τ (n); logged stiffness σ(φ), joint torque
+/// τ_J = −τ_e(φ) and τ̇_J = σ(φ)(θ̇ − q̇).
 pub type NonlinearPlant = JointPlant<TransmissionSprings<1>>;
 
 /// Antagonistic joints, two motors each, eqs. (31–33) (and (44–46) with linear
 /// transmissions K₁, K₂) of 000_daacad520e10b47d.txt, n joints:
 /// M(q)q̈ + c + g + D_q q̇ + τ_e1(φ₁) + τ_e2(φ₂) = 0, Bᵢθ̈ᵢ + D_θiθ̇ᵢ − τ_ei(φᵢ) = τᵢ,
-/// φᵢ = q − θᵢ. State x = (q, θ₁, θ₂, q̇, θ̇₁, θ̇₂) (6n), input (τ₁, τ₂) (2n); logged θ, τ and
-/// stiffness σ(φᵢ) list all first motors then all second motors (DESIGN §6).
+/// φᵢ = q − θᵢ. State x = (q, θ₁, θ₂, q̇, θ̇₁, θ̇₂) (6n), input (τ₁, τ₂) (2n); logged θ, τ,
+/// stiffness σ(φᵢ), joint torques τ_J,i = −τ_ei(φᵢ) and their rates σ(φᵢ)(θ̇ᵢ − q̇) list all
+/// first motors then all second motors (DESIGN §6).
 pub type AntagonisticPlant = JointPlant<TransmissionSprings<2>>;
 
 impl JointPlant<LinearSprings> {
@@ -432,6 +441,7 @@ impl<S: Springs> Plant for JointPlant<S> {
             theta: m * n,
             tau: m * n,
             stiffness: m * n,
+            tau_j: m * n,
         }
     }
 
@@ -443,14 +453,30 @@ impl<S: Springs> Plant for JointPlant<S> {
         copy(out.dq, dq);
         copy(out.dtheta, dth);
         copy(out.tau, u);
-        for (i, (s, th_i)) in out
+        // Per spring: σᵢ(φᵢ), τ_J,i = −τ_e,i(φᵢ) and τ̇_J,i = σᵢ(φᵢ)(θ̇ᵢ − q̇), φᵢ = q − θᵢ.
+        let w = n.max(1);
+        for (i, ((s, (tj, dtj)), (th_i, dth_i))) in out
             .stiffness
-            .chunks_exact_mut(n.max(1))
-            .zip(th.chunks_exact(n.max(1)))
+            .chunks_exact_mut(w)
+            .zip(
+                out.tau_j
+                    .chunks_exact_mut(w)
+                    .zip(out.dtau_j.chunks_exact_mut(w)),
+            )
+            .zip(th.chunks_exact(w).zip(dth.chunks_exact(w)))
             .enumerate()
         {
-            for (j, (sj, (qj, tj))) in s.iter_mut().zip(q.iter().zip(th_i)).enumerate() {
-                *sj = self.springs.stiffness(i, j, qj - tj)?;
+            let joints = q.iter().zip(dq).zip(th_i.iter().zip(dth_i));
+            for (j, ((sj, (tjj, dtjj)), ((qj, vj), (thj, wj)))) in s
+                .iter_mut()
+                .zip(tj.iter_mut().zip(dtj.iter_mut()))
+                .zip(joints)
+                .enumerate()
+            {
+                let phi = qj - thj;
+                *sj = self.springs.stiffness(i, j, phi)?;
+                *tjj = -self.springs.torque(i, j, phi)?;
+                *dtjj = *sj * (wj - vj);
             }
         }
         Ok(())

@@ -17,7 +17,9 @@ pub type StiffnessModel = Box<dyn flex_ctrl::StiffnessDynamics + Send>;
 /// Robots with variable joint stiffness (002 slides, "Dynamic Model of Robots with Variable
 /// Joint Stiffness"): M(q)q̈ + N(q, q̇) + K(q − θ) = 0, B θ̈ + K(θ − q) = τ, K = diag(k), with
 /// k̈ = β + γ u_k. State x = (q, θ, q̇, θ̇, k, k̇) (6n), input (τ, u_k) (2n); logged tau holds
-/// (τ, u_k) and stiffness holds k.
+/// (τ, u_k), stiffness holds k, tau_j the joint torque τ_J = K(θ − q) the spring exerts on the
+/// link (001 slides, Full-state feedback: τ_J = K(θ − q)) and dtau_j its rate
+/// τ̇_J = K̇(θ − q) + K(θ̇ − q̇).
 pub struct VariableStiffnessPlant {
     model: Model,
     b: Vec<f64>,
@@ -130,17 +132,38 @@ impl Plant for VariableStiffnessPlant {
             theta: n,
             tau: 2 * n,
             stiffness: n,
+            tau_j: n,
         }
     }
 
     fn observe(&mut self, _t: f64, x: &[f64], u: &[f64], out: SampleMut<'_>) -> Result<()> {
         let n = self.nv();
-        copy(out.q, part(x, 0, n, "x")?);
-        copy(out.theta, part(x, 1, n, "x")?);
-        copy(out.dq, part(x, 2, n, "x")?);
-        copy(out.dtheta, part(x, 3, n, "x")?);
+        let (q, th, dq, dth, k, dk) = (
+            part(x, 0, n, "x")?,
+            part(x, 1, n, "x")?,
+            part(x, 2, n, "x")?,
+            part(x, 3, n, "x")?,
+            part(x, 4, n, "x")?,
+            part(x, 5, n, "x")?,
+        );
+        copy(out.q, q);
+        copy(out.theta, th);
+        copy(out.dq, dq);
+        copy(out.dtheta, dth);
         copy(out.tau, u);
-        copy(out.stiffness, part(x, 4, n, "x")?);
+        copy(out.stiffness, k);
+        // τ_J = k(θ − q), τ̇_J = k̇(θ − q) + k(θ̇ − q̇) (the link torque of `derivative`).
+        let joints = q
+            .iter()
+            .zip(dq)
+            .zip(th.iter().zip(dth))
+            .zip(k.iter().zip(dk));
+        for ((tj, dtj), (((q, dq), (th, dth)), (k, dk))) in
+            out.tau_j.iter_mut().zip(out.dtau_j.iter_mut()).zip(joints)
+        {
+            *tj = k * (th - q);
+            *dtj = dk * (th - q) + k * (dth - dq);
+        }
         Ok(())
     }
 }

@@ -37,8 +37,9 @@ pub trait Plant {
     fn derivative(&mut self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<()>;
     /// Sizes of the fields [`Plant::observe`] fills.
     fn sample_dims(&self) -> SampleDims;
-    /// Maps a state and the input applied at that state to the logged fields q, q̇, θ, θ̇, τ, σ
-    /// (DESIGN §6; antagonistic motors listed all first motors, then all second motors).
+    /// Maps a state and the input applied at that state to the logged fields q, q̇, θ, θ̇, τ, σ,
+    /// τ_J, τ̇_J (DESIGN §6; antagonistic motors listed all first motors, then all second
+    /// motors). Called once per log record: write into `out`, do not allocate.
     fn observe(&mut self, t: f64, x: &[f64], u: &[f64], out: SampleMut<'_>) -> Result<()>;
 }
 
