@@ -58,6 +58,11 @@ impl Plant for TwoMotorJoint {
         out.dtheta.copy_from_slice(&x[4..6]);
         out.tau.copy_from_slice(u);
         out.stiffness.copy_from_slice(&[100.0, 50.0]);
+        // τ_J = K(θ − q), τ̇_J = K(θ̇ − q̇) per spring.
+        out.tau_j
+            .copy_from_slice(&[100.0 * (x[1] - x[0]), 50.0 * (x[2] - x[0])]);
+        out.dtau_j
+            .copy_from_slice(&[100.0 * (x[4] - x[3]), 50.0 * (x[5] - x[3])]);
         Ok(())
     }
 }
@@ -187,13 +192,19 @@ fn round_trip_of_a_twin_run() {
         (Field::Dtheta, 2),
         (Field::Tau, 2),
         (Field::Stiffness, 2),
+        (Field::TauJ, 2),
+        (Field::DtauJ, 2),
     ] {
         assert_eq!(robot.field(f).width(), w, "{f:?}");
     }
     assert_eq!(robot.theta().row(0).unwrap(), &[0.1, -0.1]);
+    assert_eq!(robot.tau_j().row(0).unwrap(), &[100.0 * 0.1, 50.0 * -0.1]);
+    assert!(robot.dtau_j().rows().any(|r| r.iter().all(|v| *v != 0.0)));
     let reference = log.channel(Channel::Reference);
     assert_eq!(reference.q().width(), 1);
     assert_eq!(reference.theta().width(), 0);
+    assert_eq!(reference.tau_j().width(), 0);
+    assert_eq!(reference.dtau_j().width(), 0);
     assert!((reference.q().row(50).unwrap()[0] - 1.0_f64.sin()).abs() < 1e-12);
     // The twin differs from the robot (no gravity, no compensation) but starts equal.
     assert_eq!(robot.q().row(0), log.channel(Channel::Twin).q().row(0));
@@ -235,9 +246,68 @@ fn round_trip_of_a_twin_run() {
         ]
     );
     assert!(robot_json["t"].is_number());
+    assert_eq!(robot_json["tau_j"].as_array().unwrap().len(), 2);
+    let schema: serde_json::Value = serde_json::from_str(&log.topics["/robot"].schema).unwrap();
+    for key in ["tau_j", "dtau_j"] {
+        assert_eq!(schema["properties"][key]["type"], "array", "{key}");
+        assert!(schema["required"].as_array().unwrap().contains(&key.into()));
+    }
     let ref_json: serde_json::Value = serde_json::from_slice(&raw["/reference"]).unwrap();
     let keys: Vec<&String> = ref_json.as_object().unwrap().keys().collect();
     assert_eq!(keys, ["dq", "q", "t"]);
+    std::fs::remove_file(&path).ok();
+}
+
+/// A file written before `tau_j` and `dtau_j` existed (a `flexjoint.Sample` without the two
+/// keys) still reads: the missing arrays are empty, the others intact.
+#[test]
+fn a_record_without_tau_j_and_dtau_j_still_reads() {
+    let path = tmp("before-tau-j.mcap");
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(&path).unwrap(),
+    ))
+    .unwrap();
+    let old_schema = serde_json::json!({
+        "title": SAMPLE_SCHEMA,
+        "type": "object",
+        "required": ["t", "q", "dq", "theta", "dtheta", "tau", "stiffness"],
+    });
+    let schema = w
+        .add_schema(
+            SAMPLE_SCHEMA,
+            SCHEMA_ENCODING,
+            &serde_json::to_vec(&old_schema).unwrap(),
+        )
+        .unwrap();
+    let metadata = std::collections::BTreeMap::from([("scenario".to_string(), "old".to_string())]);
+    let channel = w
+        .add_channel(schema, "/robot", MESSAGE_ENCODING, &metadata)
+        .unwrap();
+    for (i, t) in [0.0, 0.5].into_iter().enumerate() {
+        let json = format!(
+            r#"{{"t":{t},"q":[0.1],"dq":[0.2],"theta":[0.3],"dtheta":[0.4],"tau":[1.5],"stiffness":[100.0]}}"#
+        );
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: i as u32,
+            log_time: time_to_ns(t).unwrap(),
+            publish_time: time_to_ns(t).unwrap(),
+        };
+        w.write_to_known_channel(&header, json.as_bytes()).unwrap();
+    }
+    w.finish().unwrap();
+    drop(w);
+
+    let log = read_mcap(&path).unwrap();
+    let robot = log.channel(Channel::Robot);
+    assert_eq!(robot.t(), &[0.0, 0.5]);
+    assert_eq!(robot.q().row(1).unwrap(), &[0.1]);
+    assert_eq!(robot.stiffness().row(1).unwrap(), &[100.0]);
+    for f in [Field::TauJ, Field::DtauJ] {
+        assert_eq!(robot.field(f).len(), 2, "{f:?}");
+        assert_eq!(robot.field(f).width(), 0, "{f:?}");
+    }
+    assert_eq!(log.meta.unwrap().scenario, "old");
     std::fs::remove_file(&path).ok();
 }
 

@@ -81,6 +81,14 @@ fn record_finiteness_names_the_field() {
             .check_finite()
             .is_ok()
     );
+    let r = Record {
+        dtau_j: &[f64::INFINITY],
+        ..rec(Channel::Robot, 0.5, &[0.0], &[0.0])
+    };
+    assert!(matches!(
+        r.check_finite(),
+        Err(SimError::NonFinite { what: "dtau_j", .. })
+    ));
 }
 
 /// A sink whose `finish` fails.
