@@ -27,7 +27,7 @@ use crate::errors::{OrRaise, io_error, to_py_err};
 const SIGNAL_CHECK: Duration = Duration::from_millis(50);
 
 /// The dict keys of a channel's arrays: `t`, `q`, `dq`, `theta`, `dtheta`, `tau`, `stiffness`,
-/// each prefixed (`""`, `"twin_"`, `"ref_"`).
+/// `tau_j`, `dtau_j` (the names of `Field::ALL`), each prefixed (`""`, `"twin_"`, `"ref_"`).
 fn put_channel(
     py: Python<'_>,
     out: &Bound<'_, PyDict>,

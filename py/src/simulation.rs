@@ -285,9 +285,9 @@ impl PySimulation {
     }
 
     /// Runs for `duration` seconds from the current state; returns the same dict as
-    /// `fj.simulate` (t, q, dq, theta, dtheta, tau, ref_q where there is a reference, and
-    /// `summary` with max_tracking_error and final_tracking_error). `mcap` also writes the
-    /// run to that file.
+    /// `fj.simulate` (t, q, dq, theta, dtheta, tau, stiffness, tau_j, dtau_j, ref_q where there
+    /// is a reference, and `summary` with max_tracking_error and final_tracking_error). `mcap`
+    /// also writes the run to that file.
     #[pyo3(signature = (duration, mcap = None))]
     fn run<'py>(
         &self,

@@ -14,7 +14,7 @@ import pytest
 
 import flexjoint as fj
 
-FIELDS = ("q", "dq", "theta", "dtheta", "tau", "stiffness")
+FIELDS = ("q", "dq", "theta", "dtheta", "tau", "stiffness", "tau_j", "dtau_j")
 
 
 def check_layout(r: dict[str, Any]) -> None:
@@ -27,6 +27,7 @@ def check_layout(r: dict[str, Any]) -> None:
         assert a.dtype == np.float64 and a.ndim == 2 and a.shape[0] == n, f
     assert r["dq"].shape == r["q"].shape
     assert r["dtheta"].shape == r["theta"].shape
+    assert r["tau_j"].shape == r["dtau_j"].shape == r["stiffness"].shape  # one per spring
     if "twin_t" in r:
         for f in FIELDS:
             assert r[f"twin_{f}"].shape == r[f].shape
@@ -152,6 +153,8 @@ def test_mcap_with_reference(tmp_path: Path) -> None:
     assert "/reference" in back["topics"]
     np.testing.assert_array_equal(back["ref_q"], r["ref_q"])
     np.testing.assert_array_equal(back["ref_t"], r["ref_t"])
+    # a reference has no joint torque: its empty fields are left out
+    assert "ref_tau_j" not in r and "ref_dtau_j" not in back
 
 
 def test_mcap_readable_by_the_mcap_package(tmp_path: Path) -> None:

@@ -101,6 +101,21 @@ def test_the_predictive_hold_beats_the_zero_order_hold() -> None:
         fj.Simulation(model, drives, law, reference=ref, mode="sampled", control_period=1e-3, hold="foh")
 
 
+def test_the_run_logs_the_joint_torque_and_its_rate() -> None:
+    # tau_J = K (theta - q) (001 slides, Full-state feedback) without the spring damper
+    # term D (theta' - q'), and its rate K (theta' - q').
+    model = fj.Model.two_link()
+    drives = fj.ElasticDrives([0.5, 0.4], [800.0, 600.0], d_spring=[3.0, 2.0])
+    law = fj.MotorPd(model, drives, kp=[50.0, 40.0], kd=[5.0, 4.0], q_d=[0.4, -0.3])
+    r = fj.Simulation(model, drives, law).run(0.5)
+    k = drives.stiffness
+    assert r["tau_j"].shape == r["dtau_j"].shape == r["q"].shape == (r["t"].shape[0], 2)
+    assert np.abs(r["tau_j"] - k * (r["theta"] - r["q"])).max() < 1e-12
+    assert np.abs(r["dtau_j"] - k * (r["dtheta"] - r["dq"])).max() < 1e-12
+    assert np.abs(r["dtau_j"]).max() > 1.0  # the joints move
+    assert np.abs(drives.spring_damping * (r["dtheta"] - r["dq"])).max() > 1e-3
+
+
 def test_stepping_by_hand_and_reset() -> None:
     model = fj.Model.single_link()
     drives = fj.ElasticDrives(50.0, 100.0, 0.1, 1.0)

@@ -1552,9 +1552,12 @@ def simulate(
     (``KeyboardInterrupt``).
 
     Keys of the result: ``t`` (samples,) and ``q``, ``dq``, ``theta``, ``dtheta``, ``tau``,
-    ``stiffness`` (samples, width) of the gravity-loaded robot (antagonistic motors: all
-    first motors, then all second motors); the same prefixed ``twin_`` for the gravity-free
-    twin when the scenario has one; ``ref_t``, ``ref_q``, ``ref_dq`` (and other non-empty
+    ``stiffness``, ``tau_j``, ``dtau_j`` (samples, width) of the gravity-loaded robot
+    (antagonistic motors: all first motors, then all second motors). ``tau_j`` is the joint
+    torque a torque sensor measures, tau_J = K (theta - q) (001 slides, Full-state feedback;
+    -tau_e(q - theta) for nonlinear springs), one per spring and without the spring damper
+    term; ``dtau_j`` its rate sigma(phi) (dtheta - dq). The same prefixed ``twin_`` for the
+    gravity-free twin when the scenario has one; ``ref_t``, ``ref_q``, ``ref_dq`` (and other non-empty
     reference fields) when it has a reference; ``scenario``; ``joint_names``; ``summary`` =
     {``scenario``, ``check`` (name of the check figure), ``value``, ``passed``,
     ``criterion`` (text or None), ``figures`` (dict name → value), ``steps``, ``t_end``,
