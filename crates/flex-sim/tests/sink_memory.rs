@@ -20,6 +20,8 @@ fn rec<'a>(channel: Channel, t: f64, q: &'a [f64], theta: &'a [f64]) -> Record<'
         dtheta: theta,
         tau: theta,
         stiffness: &[],
+        tau_j: &[],
+        dtau_j: &[],
     }
 }
 
@@ -79,6 +81,14 @@ fn record_finiteness_names_the_field() {
             .check_finite()
             .is_ok()
     );
+    let r = Record {
+        dtau_j: &[f64::INFINITY],
+        ..rec(Channel::Robot, 0.5, &[0.0], &[0.0])
+    };
+    assert!(matches!(
+        r.check_finite(),
+        Err(SimError::NonFinite { what: "dtau_j", .. })
+    ));
 }
 
 /// A sink whose `finish` fails.
@@ -130,5 +140,17 @@ fn channel_topics() {
     }
     assert_eq!(Channel::from_topic("/joint_states"), None);
     let names: Vec<&str> = Field::ALL.iter().map(|f| f.name()).collect();
-    assert_eq!(names, ["q", "dq", "theta", "dtheta", "tau", "stiffness"]);
+    assert_eq!(
+        names,
+        [
+            "q",
+            "dq",
+            "theta",
+            "dtheta",
+            "tau",
+            "stiffness",
+            "tau_j",
+            "dtau_j"
+        ]
+    );
 }
