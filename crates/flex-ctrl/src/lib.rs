@@ -10,6 +10,7 @@
 //! | (12–13), (15) | dynamic gravity cancellation τ = τ_g + τ₀ | [`elastic::cancellation`]: [`GravityCancellation`] |
 //! | (19–21), Theorem 1 | PD regulator with cancellation | [`elastic::cancellation`]: [`CancellingPd`] |
 //! | 001 "Regulation" | motor PD; PD + constant, online, quasi-static gravity compensation | [`elastic::regulation`]: [`MotorPd`], [`PdConstantGravity`], [`PdOnlineGravity`], [`PdQuasiStatic`] |
+//! | 001 "Full-state feedback" | motor-inertia shaping τ = B B_θ⁻¹ u + (I − B B_θ⁻¹)(τ_J + D K⁻¹ τ̇_J + D_θ θ̇) around any outer law, from the state or a joint-torque sensor | [`elastic::shaping`]: [`InertiaShaping`], [`TorqueSensorState`] |
 //! | 001 "Single flexible joint example" | one elastic joint: θ/τ, q/τ; PD from link/motor sensors, closed-loop poles and stability | [`elastic::single_joint`]: [`SingleJoint`], [`Sensors`], [`SingleJointPd`], [`SingleJointClosedLoop`], [`polynomial_roots`] |
 //! | 001 "Feedback linearization" | exact linearization, relative degree 4 | [`elastic::tracking`]: [`FeedbackLinearization`], gains [`FlGains`] |
 //! | 001 "Computed torque", "Linear control" | feedforward τ_d, θ_d, θ̇_d; linear tracking | [`elastic::tracking`]: [`Feedforward`], [`LinearTracking`] |
@@ -64,6 +65,7 @@ pub use elastic::{
     PdConstantGravity, PdGains, PdOnlineGravity, PdQuasiStatic, QuasiStaticOptions, Reference,
     Sensors, SingleJoint, SingleJointClosedLoop, SingleJointPd, TransferFunction, polynomial_roots,
 };
+pub use elastic::{InertiaShaping, TorqueSensorState};
 pub use error::{CtrlError, Result};
 pub use jet::{Jet, Real};
 pub use joints::{NonlinearJoints, SharedTransmission, TransmissionJoints, VsaJoints};

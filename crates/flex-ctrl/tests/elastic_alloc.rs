@@ -103,3 +103,69 @@ fn every_compute_is_allocation_free() {
     });
     assert_eq!(c, 0, "{c} allocations in the controllers' compute");
 }
+
+#[test]
+fn inertia_shaping_is_allocation_free() {
+    use flex_ctrl::{Command, ElasticLaw, InertiaShaping, TorqueSensorState};
+    let model = samples::panda_arm().unwrap();
+    let n = model.nv();
+    let drives = ElasticDrives::uniform(n, 0.5, 5000.0, 0.1, 0.2)
+        .unwrap()
+        .with_spring_damping(&vec![5.0; n])
+        .unwrap();
+    let b_theta = vec![0.05; n];
+    let shaped = drives.clone().with_motor_inertia(&b_theta).unwrap();
+    let gains = PdGains::uniform(n, 100.0, 10.0).unwrap();
+    let qd = vec![0.2; n];
+    let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
+    let th: Vec<f64> = q.iter().map(|x| x + 0.001).collect();
+    let v: Vec<f64> = (0..n).map(|i| 0.3 - 0.1 * i as f64).collect();
+    let s = ElasticState {
+        q: &q,
+        theta: &th,
+        dq: &v,
+        dtheta: &v,
+    };
+    let tau_j = vec![5.0; n];
+    let m = TorqueSensorState {
+        theta: &th,
+        dtheta: &v,
+        tau_j: &tau_j,
+        dtau_j: &v,
+    };
+    let cmd = Command::at(0.0).with_tau0(&v);
+    let concrete = PdConstantGravity::new(&model, &shaped, &gains, &qd).unwrap();
+    let boxed: Box<dyn ElasticLaw + Send> =
+        Box::new(GravityCancellation::new(&model, &shaped).unwrap());
+    let mut a = InertiaShaping::new(&drives, &b_theta, concrete).unwrap();
+    let mut b = InertiaShaping::new(&drives, &b_theta, boxed).unwrap();
+    let mut out = vec![0.0; n];
+    let mut all = || {
+        a.compute(&s, &cmd).unwrap();
+        a.compute_with_torque(&m, &cmd).unwrap();
+        a.compute_into(&s, &cmd, &mut out).unwrap();
+        b.compute(&s, &cmd).unwrap();
+        b.compute_with_torque(&m, &cmd).unwrap();
+        b.compute_into(&s, &cmd, &mut out).unwrap();
+        ElasticLaw::reset(&mut b);
+        // Error paths do not allocate either.
+        assert!(a.compute(&ElasticState { q: &q[1..], ..s }, &cmd).is_err());
+        assert!(
+            b.compute_with_torque(
+                &TorqueSensorState {
+                    tau_j: &q[1..],
+                    ..m
+                },
+                &cmd
+            )
+            .is_err()
+        );
+    };
+    all();
+    let c = count(|| {
+        for _ in 0..3 {
+            all();
+        }
+    });
+    assert_eq!(c, 0, "{c} allocations in InertiaShaping's compute paths");
+}

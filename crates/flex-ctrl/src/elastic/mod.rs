@@ -13,6 +13,7 @@
 //! | [`gains`] | [`PdGains`], [`FlGains`] | (21), 001 "Feedback linearization" |
 //! | [`cancellation`] | [`GravityCancellation`] (12–13), [`CancellingPd`] (19–21) | Sects. 2–3 |
 //! | [`regulation`] | the motor-PD baselines: [`MotorPd`], [`PdConstantGravity`], [`PdOnlineGravity`], [`PdQuasiStatic`] | 001 "Regulation" |
+//! | [`shaping`] | [`InertiaShaping`]: motor-inertia shaping B → B_θ with a joint-torque sensor around any outer law; [`TorqueSensorState`] | 001 "Full-state feedback" |
 //! | [`single_joint`] | [`SingleJoint`]: one elastic joint without gravity, θ/τ and q/τ, PD with link/motor [`Sensors`], closed-loop poles | 001 "Single flexible joint example" |
 //! | [`tracking`] | [`FeedbackLinearization`], [`Feedforward`], [`LinearTracking`] | 001 "Trajectory tracking" |
 //!
@@ -24,6 +25,7 @@ pub mod cancellation;
 pub mod drives;
 pub mod gains;
 pub mod regulation;
+pub mod shaping;
 pub mod single_joint;
 pub mod state;
 pub mod tracking;
@@ -34,6 +36,7 @@ pub use gains::{FlGains, PdGains};
 pub use regulation::{
     MotorPd, PdConstantGravity, PdOnlineGravity, PdQuasiStatic, QuasiStaticOptions,
 };
+pub use shaping::{InertiaShaping, TorqueSensorState};
 pub use single_joint::{
     Sensors, SingleJoint, SingleJointClosedLoop, SingleJointPd, TransferFunction, polynomial_roots,
 };
