@@ -88,6 +88,8 @@
 //! (q, θ, q̇, θ̇) are equivalent state variables (001 slides, "Feedback linearization",
 //! measures needed).
 
+use alloc::vec::Vec;
+
 use nalgebra::DVector;
 
 use crate::check::{check_input, check_output, check_params, check_size, getters, izip};
@@ -139,12 +141,8 @@ pub struct InertiaShaping<L> {
     outer: L,
     drives: ElasticDrives,
     shaped: ElasticDrives,
-    /// B B_θ⁻¹ per joint.
-    ratio: DVector<f64>,
-    /// I − B B_θ⁻¹ per joint.
-    complement: DVector<f64>,
-    /// D K⁻¹ per joint.
-    d_over_k: DVector<f64>,
+    /// The constants of (S), one per joint.
+    joints: Vec<JointConstants>,
     /// q reconstructed by [`Self::compute_with_torque`].
     q: DVector<f64>,
     /// q̇ reconstructed by [`Self::compute_with_torque`].
@@ -153,6 +151,29 @@ pub struct InertiaShaping<L> {
     dtau_j: DVector<f64>,
     u: DVector<f64>,
     tau: DVector<f64>,
+}
+
+/// The constants of the shaping law (S) of one joint.
+#[derive(Debug, Clone, Copy)]
+struct JointConstants {
+    /// Stiffness K.
+    k: f64,
+    /// B B_θ⁻¹.
+    ratio: f64,
+    /// 1 − B B_θ⁻¹.
+    complement: f64,
+    /// D K⁻¹.
+    d_over_k: f64,
+    /// D_θ.
+    d_theta: f64,
+}
+
+impl JointConstants {
+    /// τ = B B_θ⁻¹ u + (1 − B B_θ⁻¹)(τ_J + D K⁻¹ τ̇_J + D_θ θ̇), (S) of one joint.
+    #[inline]
+    fn torque(&self, u: f64, tau_j: f64, dtau_j: f64, dtheta: f64) -> f64 {
+        self.ratio * u + self.complement * (tau_j + self.d_over_k * dtau_j + self.d_theta * dtheta)
+    }
 }
 
 impl<L: ElasticLaw> InertiaShaping<L> {
@@ -168,29 +189,29 @@ impl<L: ElasticLaw> InertiaShaping<L> {
         check_params("B_theta", b_theta, n, true)?;
         check_size("outer law (joints)", n, outer.nv())?;
         let shaped = drives.clone().with_motor_inertia(b_theta)?;
-        let mut ratio = DVector::zeros(n);
-        let mut complement = DVector::zeros(n);
-        let mut d_over_k = DVector::zeros(n);
-        for (r, c, dk, b, bt, k, d) in izip!(
-            ratio.iter_mut(),
-            complement.iter_mut(),
-            d_over_k.iter_mut(),
-            drives.motor_inertia().iter(),
+        let joints = izip!(
+            drives.motor_inertia().as_slice(),
             b_theta,
-            drives.stiffness().iter(),
-            drives.spring_damping().iter()
-        ) {
-            *r = b / bt;
-            *c = 1.0 - *r;
-            *dk = d / k;
-        }
+            drives.stiffness().as_slice(),
+            drives.spring_damping().as_slice(),
+            drives.motor_damping().as_slice()
+        )
+        .map(|(b, bt, k, d, d_theta)| {
+            let ratio = b / bt;
+            JointConstants {
+                k: *k,
+                ratio,
+                complement: 1.0 - ratio,
+                d_over_k: d / k,
+                d_theta: *d_theta,
+            }
+        })
+        .collect();
         Ok(Self {
             outer,
             drives: drives.clone(),
             shaped,
-            ratio,
-            complement,
-            d_over_k,
+            joints,
             q: DVector::zeros(n),
             dq: DVector::zeros(n),
             tau_j: DVector::zeros(n),
@@ -221,20 +242,29 @@ impl<L: ElasticLaw> InertiaShaping<L> {
         check_size("dq", n, s.dq.len())?;
         check_size("dtheta", n, s.dtheta.len())?;
         self.outer.compute_into(s, cmd, self.u.as_mut_slice())?;
-        for (tj, dtj, k, (q, th), (v, w)) in izip!(
-            self.tau_j.iter_mut(),
-            self.dtau_j.iter_mut(),
-            self.drives.stiffness().iter(),
-            izip!(s.q, s.theta),
-            izip!(s.dq, s.dtheta)
+        // One flat zip of slices (no nested adapters), so that the loop stays a plain
+        // counted loop; it also checks τ.
+        let mut finite = true;
+        for (t, tj, dtj, c, u, q, th, v, w) in izip!(
+            self.tau.as_mut_slice(),
+            self.tau_j.as_mut_slice(),
+            self.dtau_j.as_mut_slice(),
+            &self.joints,
+            self.u.as_slice(),
+            s.q,
+            s.theta,
+            s.dq,
+            s.dtheta
         ) {
-            *tj = k * (th - q);
-            *dtj = k * (w - v);
+            let (tau_j, dtau_j) = (c.k * (th - q), c.k * (w - v));
+            *tj = tau_j;
+            *dtj = dtau_j;
+            *t = c.torque(*u, tau_j, dtau_j, *w);
+            finite &= t.is_finite();
         }
-        self.shape(s.dtheta);
         // A non-finite state or u gives a non-finite τ (0·NaN = 0·∞ = NaN), so one check of τ
         // covers them all; the slow path then names the culprit.
-        if check_output("torque", &self.tau).is_err() {
+        if !finite {
             s.check(n)?;
             check_output("auxiliary input u (outer law output)", &self.u)?;
             return Err(CtrlError::NonFinite { what: "torque" });
@@ -258,20 +288,20 @@ impl<L: ElasticLaw> InertiaShaping<L> {
     ) -> Result<&DVector<f64>> {
         let n = self.nv();
         m.check(n)?;
-        for (q, v, tj, dtj, k, (th, w), (mt, md)) in izip!(
-            self.q.iter_mut(),
-            self.dq.iter_mut(),
-            self.tau_j.iter_mut(),
-            self.dtau_j.iter_mut(),
-            self.drives.stiffness().iter(),
-            izip!(m.theta, m.dtheta),
-            izip!(m.tau_j, m.dtau_j)
+        for (q, v, c, th, w, mt, md) in izip!(
+            self.q.as_mut_slice(),
+            self.dq.as_mut_slice(),
+            &self.joints,
+            m.theta,
+            m.dtheta,
+            m.tau_j,
+            m.dtau_j
         ) {
-            *q = th - mt / k;
-            *v = w - md / k;
-            *tj = *mt;
-            *dtj = *md;
+            *q = th - mt / c.k;
+            *v = w - md / c.k;
         }
+        self.tau_j.copy_from_slice(m.tau_j);
+        self.dtau_j.copy_from_slice(m.dtau_j);
         let s = ElasticState {
             q: self.q.as_slice(),
             theta: m.theta,
@@ -280,22 +310,18 @@ impl<L: ElasticLaw> InertiaShaping<L> {
         };
         self.outer.compute_into(&s, cmd, self.u.as_mut_slice())?;
         check_output("auxiliary input u (outer law output)", &self.u)?;
-        self.shape(m.dtheta);
+        for (t, c, u, tj, dtj, w) in izip!(
+            self.tau.as_mut_slice(),
+            &self.joints,
+            self.u.as_slice(),
+            m.tau_j,
+            m.dtau_j,
+            m.dtheta
+        ) {
+            *t = c.torque(*u, *tj, *dtj, *w);
+        }
         check_output("torque", &self.tau)?;
         Ok(&self.tau)
-    }
-
-    /// τ = B B_θ⁻¹ u + (I − B B_θ⁻¹)(τ_J + D K⁻¹ τ̇_J + D_θ θ̇) from the buffers.
-    fn shape(&mut self, dtheta: &[f64]) {
-        for (t, u, (r, c), (tj, dtj, dk), (dth, w)) in izip!(
-            self.tau.iter_mut(),
-            self.u.iter(),
-            izip!(self.ratio.iter(), self.complement.iter()),
-            izip!(self.tau_j.iter(), self.dtau_j.iter(), self.d_over_k.iter()),
-            izip!(self.drives.motor_damping().iter(), dtheta)
-        ) {
-            *t = r * u + c * (tj + dk * dtj + dth * w);
-        }
     }
 
     /// The outer law.
