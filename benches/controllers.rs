@@ -15,6 +15,7 @@ use flex_ctrl::{
     CancellingPd, ElasticDrives, ElasticState, FeedbackLinearization, Feedforward, FlGains,
     GravityCancellation, PdGains, PdQuasiStatic, Reference,
 };
+use flex_ctrl::{Command, InertiaShaping, PdConstantGravity};
 use flex_dyn::samples::{self, SampleRng};
 use flex_dyn::{Data, Model, rnea};
 
@@ -152,6 +153,44 @@ fn bench(c: &mut Criterion) {
                 d4q: &st.w[(k + 1) & 63],
             };
             black_box(ff.compute(&r).unwrap().tau);
+        })
+    });
+    group.finish();
+
+    // Motor-inertia shaping (001 "Full-state feedback") around the PD with constant gravity
+    // compensation, beside that outer law alone (target: shaping ≤ 1.5× the outer law).
+    let b_theta = vec![0.05; arm_n];
+    let shaped = drives(arm_n).with_motor_inertia(&b_theta).unwrap();
+    let mut outer = PdConstantGravity::new(&arm, &shaped, &gains, &vec![0.3; arm_n]).unwrap();
+    let mut shaping = InertiaShaping::new(&drives(arm_n), &b_theta, outer.clone()).unwrap();
+    let cmd = Command::at(0.0);
+    let mut group = c.benchmark_group("pd_constant_gravity");
+    let mut k = 0usize;
+    group.bench_function("panda", |b| {
+        b.iter(|| {
+            k = (k + 1) & 63;
+            let s = ElasticState {
+                q: &st.q[k],
+                theta: &st.th[k],
+                dq: &st.v[k],
+                dtheta: &st.w[k],
+            };
+            black_box(outer.compute(&s).unwrap());
+        })
+    });
+    group.finish();
+    let mut group = c.benchmark_group("inertia_shaping");
+    let mut k = 0usize;
+    group.bench_function("panda", |b| {
+        b.iter(|| {
+            k = (k + 1) & 63;
+            let s = ElasticState {
+                q: &st.q[k],
+                theta: &st.th[k],
+                dq: &st.v[k],
+                dtheta: &st.w[k],
+            };
+            black_box(shaping.compute(&s, &cmd).unwrap());
         })
     });
     group.finish();
