@@ -32,8 +32,11 @@ use crate::sim::{result_dict, run_logged, summary_dict};
 use crate::wrapped::WrappedLaw;
 
 /// A clone of the Rust law inside a flexjoint controller object, if it is one of the
-/// elastic-joint laws.
-fn rust_law(obj: &Bound<'_, PyAny>) -> Option<Box<dyn ElasticLaw + Send>> {
+/// elastic-joint laws (for an `InertiaShaping`, a fresh one around a clone of its outer law).
+pub(crate) fn rust_law(obj: &Bound<'_, PyAny>) -> Option<Box<dyn ElasticLaw + Send>> {
+    if let Ok(c) = obj.cast::<crate::controllers::PyInertiaShaping>() {
+        return c.get().fresh_law(obj.py());
+    }
     macro_rules! try_classes {
         ($($ty:ty),*) => {$(
             if let Ok(c) = obj.cast::<$ty>() {
@@ -240,8 +243,8 @@ impl PySimulation {
                 return Err(PyTypeError::new_err(
                     "controller: expected a flexjoint elastic-joint controller (GravityCancellation, \
                      CancellingPd, MotorPd, PdConstantGravity, PdOnlineGravity, PdQuasiStatic, \
-                     FeedbackLinearization, LinearTracking, NonlinearCancellation) or a callable \
-                     (t, q, theta, dq, dtheta) -> tau",
+                     FeedbackLinearization, LinearTracking, NonlinearCancellation, \
+                     InertiaShaping) or a callable (t, q, theta, dq, dtheta) -> tau",
                 ));
             }
         };

@@ -38,6 +38,7 @@ __all__ = [
     "PdConstantGravity",
     "PdOnlineGravity",
     "PdQuasiStatic",
+    "InertiaShaping",
     "FeedbackLinearization",
     "Feedforward",
     "LinearTracking",
@@ -832,6 +833,87 @@ class PdQuasiStatic:
         """qbar(theta) of the last call (None before the first call)."""
     def reset(self) -> None:
         """Forget the warm start (the next call starts from theta)."""
+
+_ElasticLaw: TypeAlias = (
+    GravityCancellation
+    | CancellingPd
+    | MotorPd
+    | PdConstantGravity
+    | PdOnlineGravity
+    | PdQuasiStatic
+    | FeedbackLinearization
+    | LinearTracking
+    | NonlinearCancellation
+    | InertiaShaping
+)
+"""Any elastic-joint law object (the outer law of ``InertiaShaping``)."""
+
+@final
+class InertiaShaping:
+    """Motor-inertia shaping with a joint-torque sensor (001 slides, "Full-state feedback",
+    generalized to D_theta != 0) around the elastic-joint law ``outer``:
+
+    tau = B B_theta⁻¹ u + (I - B B_theta⁻¹) (tau_J + D K⁻¹ tau_J' + D_theta theta'),
+
+    u = ``outer``'s torque at the same state, tau_J = K (theta - q) the joint torque. The robot
+    with ``drives`` (motor inertia B) then moves exactly like the same robot with motor
+    inertia ``b_theta`` (same K, D, D_q, D_theta) under ``outer`` alone:
+    B_theta theta'' + D_theta theta' + tau_J + D K⁻¹ tau_J' = u.
+
+    ``outer``'s law is copied when this object is built (and again by ``Simulation``): build a
+    new InertiaShaping after changing ``outer``. ``outer`` controls the robot with motor
+    inertia ``b_theta``: build model-based outer laws (GravityCancellation, CancellingPd,
+    FeedbackLinearization, ...) with those drives, ``ElasticDrives(b=b_theta, k=..., ...)``,
+    which ``shaped_drives`` returns. B_theta > 0 finite (else ``ValueError``).
+    """
+
+    def __new__(
+        cls, drives: ElasticDrives, b_theta: _Param, outer: _ElasticLaw
+    ) -> InertiaShaping: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        tau0: _Param | None = None,
+    ) -> _Vector:
+        """The motor torque at the measured state (tau0: the gravity-free input of a
+        cancellation outer law, a scalar or (nv,); None = 0)."""
+    def compute_with_torque(
+        self,
+        theta: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        tau_j: npt.ArrayLike,
+        dtau_j: npt.ArrayLike,
+        tau0: _Param | None = None,
+    ) -> _Vector:
+        """The motor torque from a joint-torque sensor instead of a link encoder
+        (q = theta - K⁻¹ tau_j, dq = dtheta - K⁻¹ dtau_j are reconstructed for ``outer``)."""
+    @property
+    def b_theta(self) -> _Vector:
+        """The desired motor inertias B_theta (nv,)."""
+    @property
+    def drives(self) -> ElasticDrives:
+        """The drives of the real robot (motor inertia B)."""
+    @property
+    def shaped_drives(self) -> ElasticDrives:
+        """The drives with B replaced by B_theta: the robot the closed loop behaves like."""
+    @property
+    def outer(self) -> _ElasticLaw:
+        """The outer law object given at construction."""
+    @property
+    def auxiliary_input(self) -> _Vector | None:
+        """The auxiliary input u (outer's torque) of the last call (None before it)."""
+    @property
+    def joint_torque(self) -> _Vector | None:
+        """The joint torque tau_J of the last call (None before the first call)."""
+    @property
+    def joint_torque_rate(self) -> _Vector | None:
+        """The joint-torque rate tau_J' of the last call (None before the first call)."""
 
 @final
 class FeedbackLinearization:

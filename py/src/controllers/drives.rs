@@ -23,6 +23,11 @@ impl PyElasticDrives {
     pub(crate) fn inner(&self) -> &ElasticDrives {
         &self.inner
     }
+
+    /// The Python object around `inner`.
+    pub(crate) fn from_inner(inner: ElasticDrives) -> Self {
+        Self { inner }
+    }
 }
 
 #[pymethods]

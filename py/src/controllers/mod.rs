@@ -250,6 +250,7 @@ mod devices;
 mod drives;
 pub(crate) mod elastic;
 pub(crate) mod flexible;
+pub(crate) mod shaping;
 mod single_joint;
 mod variable_stiffness;
 
@@ -257,6 +258,7 @@ use devices::*;
 pub(crate) use drives::PyElasticDrives;
 use elastic::*;
 use flexible::*;
+pub(crate) use shaping::PyInertiaShaping;
 use variable_stiffness::*;
 pub(crate) use variable_stiffness::{Stiffness, stiffness_model};
 
@@ -269,6 +271,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPdConstantGravity>()?;
     m.add_class::<PyPdOnlineGravity>()?;
     m.add_class::<PyPdQuasiStatic>()?;
+    m.add_class::<PyInertiaShaping>()?;
     m.add_class::<PyFeedbackLinearization>()?;
     m.add_class::<PyFeedforward>()?;
     m.add_class::<PyLinearTracking>()?;
