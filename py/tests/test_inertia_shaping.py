@@ -65,11 +65,10 @@ def test_compute_with_torque_equals_compute() -> None:
     tau0 = np.linspace(-0.5, 0.5, N)
     outers: list[fj.MotorPd | fj.GravityCancellation] = [
         fj.MotorPd(model, drives(B_THETA), 200.0, 10.0, Q_D),
-        fj.GravityCancellation(model, fj.ElasticDrives.uniform(N, B_THETA, K, d_q=0.1, d_theta=0.3)),
+        fj.GravityCancellation(model, drives(B_THETA)),  # uses q, dq: reconstructed
     ]
     for outer in outers:
-        dd = d if isinstance(outer, fj.MotorPd) else fj.ElasticDrives.uniform(N, B, K, 0.1, 0.3)
-        law = fj.InertiaShaping(dd, B_THETA, outer)
+        law = fj.InertiaShaping(d, B_THETA, outer)
         a = law.compute(q, th, dq, dth, tau0)
         b = law.compute_with_torque(th, dth, tau_j, dtau_j, tau0)
         np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-9)
