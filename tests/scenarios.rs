@@ -194,6 +194,13 @@ fn vsa_fl_tracks_position_and_stiffness_with_both_models() {
 }
 
 #[test]
+fn torque_feedback_regulates_faster_and_calmer_than_the_plain_motor_pd() {
+    let s = assert_passes("torque-feedback-pd");
+    assert!(s.value < s.figure("settling_time_plain").unwrap(), "{s}");
+    assert!(s.figure("final_error_shaped").unwrap() < 1e-4, "{s}");
+}
+
+#[test]
 fn composite_control_error_falls_as_k_to_the_minus_one_half() {
     let s = assert_passes("composite-control");
     // Singular perturbation: the error is O(ε) = O(K^-1/2).

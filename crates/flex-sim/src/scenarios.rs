@@ -146,6 +146,11 @@ pub const SCENARIOS: &[ScenarioInfo] = &[
         5.0,
     ),
     info(
+        "torque-feedback-pd",
+        "Panda arm, K = 5000, spring damping D = 5: motor PD + g(q_d) alone vs inside joint-torque feedback B_theta = B/10 (001 full-state feedback)",
+        3.0,
+    ),
+    info(
         "composite-control",
         "two-link arm (001 singular perturbation): composite control, rigid computed torque + fast torque damping, K = 1e3..1e5; error slope vs K",
         5.0,
@@ -270,6 +275,7 @@ pub fn run(
             flexible::antagonistic_cancel(&cfg, [-1.0, 1.0], sink, progress)
         }
         "vsa-fl" => flexible::vsa_fl(&cfg, sink, progress),
+        "torque-feedback-pd" => torque::torque_feedback_pd(&cfg, sink, progress),
         "composite-control" => torque::composite_control(&cfg, sink, progress),
         "single-joint-sensors" => torque::single_joint_sensors(&cfg, sink, progress),
         other => Err(SimError::UnknownScenario {

@@ -3,7 +3,8 @@
 //! under the four sensor combinations ("Single flexible joint example").
 
 use flex_ctrl::{
-    CompositeControl, ElasticDrives, PdGains, Sensors, SingleJoint, SingleJointPd, Trajectory,
+    CompositeControl, Constant, ElasticDrives, ElasticLaw, InertiaShaping, PdConstantGravity,
+    PdGains, Sensors, SingleJoint, SingleJointPd, Trajectory,
 };
 use flex_dyn::{Data, crba, rnea, samples};
 
@@ -323,6 +324,173 @@ pub(super) fn single_joint_sensors(
             all_ok && long_enough,
         )),
         figures,
+        steps,
+        t_end,
+    })
+}
+
+/// The Panda arm of `torque-feedback-pd`: B = 0.5, K = 5000, spring damping D = 5, no
+/// viscous damping; the set-point q_d = q₀ ± 0.3 rad (alternating signs) from the static
+/// equilibrium at q₀.
+const TF_B: f64 = 0.5;
+const TF_K: f64 = 5000.0;
+const TF_D: f64 = 5.0;
+const TF_Q0: [f64; 7] = [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8];
+/// Motor PD gains of both laws (per joint), and the shaped motor inertia B_θ = B/10.
+const TF_KP: f64 = 200.0;
+const TF_KD: f64 = 20.0;
+const TF_B_THETA: f64 = TF_B / 10.0;
+
+/// Step-response figures of a multi-joint regulator: per joint the overshoot in % of its
+/// step, the last exit from a ±2 % band around its q_d (settling time), and the link velocity
+/// reversals counted on every joint (oscillation).
+#[derive(Debug, Clone)]
+struct StepStats {
+    q0: Vec<f64>,
+    q_d: Vec<f64>,
+    peak: Vec<f64>,
+    last_outside: f64,
+    last_dq_sign: Vec<f64>,
+    reversals: u64,
+    final_error: f64,
+}
+
+impl StepStats {
+    fn new(q0: &[f64], q_d: &[f64]) -> Self {
+        Self {
+            q0: q0.to_vec(),
+            q_d: q_d.to_vec(),
+            peak: vec![0.0; q0.len()],
+            last_outside: 0.0,
+            last_dq_sign: vec![0.0; q0.len()],
+            reversals: 0,
+            final_error: 0.0,
+        }
+    }
+
+    fn push(&mut self, t: f64, q: &[f64], dq: &[f64]) {
+        let mut worst = 0.0f64;
+        for (((((q, dq), q0), qd), peak), sign) in q
+            .iter()
+            .zip(dq)
+            .zip(&self.q0)
+            .zip(&self.q_d)
+            .zip(self.peak.iter_mut())
+            .zip(self.last_dq_sign.iter_mut())
+        {
+            let step = (qd - q0).abs().max(f64::MIN_POSITIVE);
+            let beyond = (q - qd) * (qd - q0).signum();
+            *peak = peak.max(beyond / step);
+            if (q - qd).abs() > 0.02 * step {
+                self.last_outside = t;
+            }
+            // Velocity reversals above a small dead band (1e-3 rad/s).
+            if dq.abs() > 1e-3 {
+                let s = dq.signum();
+                if *sign != 0.0 && s != *sign {
+                    self.reversals += 1;
+                }
+                *sign = s;
+            }
+            worst = worst.max((q - qd).abs());
+        }
+        self.final_error = worst;
+    }
+
+    fn overshoot_percent(&self) -> f64 {
+        100.0 * self.peak.iter().fold(0.0f64, |m, p| m.max(*p))
+    }
+}
+
+/// One `torque-feedback-pd` run: the plain PD with constant gravity compensation, or the same
+/// law as the outer loop of [`InertiaShaping`] to B_θ = B/10 (joint-torque feedback).
+fn torque_feedback_run(
+    cfg: &Config,
+    shaped: bool,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<(StepStats, u64, f64)> {
+    let model = samples::panda_arm()?;
+    let n = model.nv();
+    let drives = ElasticDrives::builder(n)
+        .motor_inertia(TF_B)
+        .stiffness(TF_K)
+        .spring_damping(TF_D)
+        .build()?;
+    let q_d: Vec<f64> = TF_Q0
+        .iter()
+        .enumerate()
+        .map(|(i, q)| q + if i % 2 == 0 { 0.3 } else { -0.3 })
+        .collect();
+    let gains = PdGains::uniform(n, TF_KP, TF_KD)?;
+    let law: Box<dyn ElasticLaw + Send> = if shaped {
+        // The outer law is built for the robot it sees: motor inertia B_θ.
+        let seen = drives.clone().with_motor_inertia(&[TF_B_THETA; 7])?;
+        let pd = PdConstantGravity::new(&model, &seen, &gains, &q_d)?;
+        Box::new(InertiaShaping::new(&drives, &[TF_B_THETA; 7], pd)?)
+    } else {
+        Box::new(PdConstantGravity::new(&model, &drives, &gains, &q_d)?)
+    };
+    let th0 = super::static_motor_positions(&model, &TF_Q0, drives.stiffness().as_slice())?;
+    let x0 = [TF_Q0.to_vec(), th0, vec![0.0; n], vec![0.0; n]].concat();
+    let plant = ElasticPlant::new(&model, &drives)?;
+    let sim = Sim::new(plant, LawController::new(law), &x0, cfg.dt, cfg.mode)?;
+    let mut sim = with_hold(cfg, sim, |p| Ok(p.clone()))?
+        .with_reference(Box::new(TrajectoryLog::new(Constant::new(&q_d)?)));
+    let mut stats = StepStats::new(&TF_Q0, &q_d);
+    let mut count = 0u64;
+    let t_end = cfg.duration;
+    let run = sim.run_with_hook(cfg.duration, cfg.log_every, sink, |s| {
+        let x = s.state();
+        if let (Some(q), Some(dq)) = (x.get(0..n), x.get(2 * n..3 * n)) {
+            stats.push(s.t(), q, dq);
+        }
+        count += 1;
+        if count.is_multiple_of(500) {
+            progress(s.t(), t_end)?;
+        }
+        Ok(())
+    })?;
+    Ok((stats, run.steps, run.t_end))
+}
+
+/// `torque-feedback-pd` (001 slides, "Full-state feedback"): the Panda arm with elastic joints
+/// (B = 0.5, K = 5000, spring damping D = 5) regulated to a set-point 0.3 rad away on every
+/// joint by the motor PD with constant gravity compensation (K_P = 200, K_D = 20), alone and
+/// as the outer loop of the joint-torque feedback that shapes the apparent motor inertia to
+/// B_θ = B/10. The figures side by side: settling time (±2 % of each joint's step), overshoot
+/// and link-velocity reversals. The MCAP file holds the shaped run on `/robot`; the plain run
+/// is reported only.
+pub(super) fn torque_feedback_pd(
+    cfg: &Config,
+    sink: &mut dyn Sink,
+    progress: Progress<'_>,
+) -> Result<Summary> {
+    let model = samples::panda_arm()?;
+    sink.begin(&meta(cfg, &model).with_extra("logged_run", "inertia shaping, B_theta = B/10"))?;
+    let (shaped, steps, t_end) = torque_feedback_run(cfg, true, sink, progress)?;
+    let (plain, _, _) = torque_feedback_run(cfg, false, &mut NullSink::new(), &mut |_, _| Ok(()))?;
+    let faster = shaped.last_outside < plain.last_outside;
+    let calmer = shaped.overshoot_percent() <= plain.overshoot_percent()
+        && shaped.reversals <= plain.reversals;
+    Ok(Summary {
+        scenario: cfg.name.to_string(),
+        check: "settling_time_shaped",
+        value: shaped.last_outside,
+        criterion: Some((
+            "with joint-torque feedback the regulation settles faster, with no more overshoot \
+             and no more velocity reversals than the plain motor PD on the same gains",
+            faster && calmer,
+        )),
+        figures: vec![
+            ("settling_time_plain", plain.last_outside),
+            ("overshoot_percent_shaped", shaped.overshoot_percent()),
+            ("overshoot_percent_plain", plain.overshoot_percent()),
+            ("reversals_shaped", shaped.reversals as f64),
+            ("reversals_plain", plain.reversals as f64),
+            ("final_error_shaped", shaped.final_error),
+            ("final_error_plain", plain.final_error),
+        ],
         steps,
         t_end,
     })
