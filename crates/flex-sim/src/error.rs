@@ -143,6 +143,27 @@ impl SimError {
         )
     }
 
+    /// An [`SimError::InvalidSetup`] whose key starts with `from` gets `to` in its place (the
+    /// keys of a nested table, e.g. `controller.outer.kp` for a law built from
+    /// `[controller.outer]`); every other error is returned unchanged.
+    #[must_use]
+    pub fn rekeyed(self, from: &str, to: &str) -> Self {
+        match self {
+            SimError::InvalidSetup {
+                key,
+                reason,
+                line,
+                source,
+            } if key.starts_with(from) => SimError::InvalidSetup {
+                key: format!("{to}{}", key.get(from.len()..).unwrap_or_default()),
+                reason,
+                line,
+                source,
+            },
+            other => other,
+        }
+    }
+
     /// Attach the simulated time to a controller's error (once; option, size and interrupt
     /// errors pass through unchanged).
     pub fn controller_failed_at(t: f64, e: SimError) -> Self {

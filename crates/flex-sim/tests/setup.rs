@@ -396,3 +396,64 @@ fn file_errors_keep_their_source_through_the_chain() {
         .unwrap();
     assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
 }
+
+/// The laws of the 001 slides for deployed arms in a setup: `inertia_shaping` around a
+/// motor-side law (`[controller.outer]`) is the scenario `torque-feedback-pd`'s shaped run,
+/// `composite_control` tracks; nested keys are named in errors.
+#[test]
+fn joint_torque_feedback_and_composite_control_in_setups() {
+    let text = "[robot]\nmodel = \"panda_arm\"\n[drives]\nb = 0.5\nk = 5000.0\nd_spring = 5.0\n\
+                [controller]\nkind = \"inertia_shaping\"\nb_theta = 0.05\n\
+                target = [0.3, -0.6, 0.3, -2.3, 0.3, 1.5, 1.1]\n\
+                [controller.outer]\nkind = \"pd_constant_gravity\"\nkp = 200.0\nkd = 20.0\n\
+                [initial]\nq = [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8]\n";
+    let mut setup = Setup::from_toml_str(text).unwrap();
+    setup.run.duration = Some(1.0);
+    let mut sink = flex_sim::MemorySink::new();
+    let s = setup.build().unwrap().run(&mut sink, &mut quiet()).unwrap();
+    let opts = flex_sim::RunOptions {
+        duration: Some(1.0),
+        ..flex_sim::RunOptions::default()
+    };
+    let mut scenario = flex_sim::MemorySink::new();
+    flex_sim::scenarios::run("torque-feedback-pd", &opts, &mut scenario, &mut quiet()).unwrap();
+    let (a, b) = (
+        sink.channel(flex_sim::Channel::Robot)
+            .q()
+            .as_flat()
+            .to_vec(),
+        scenario
+            .channel(flex_sim::Channel::Robot)
+            .q()
+            .as_flat()
+            .to_vec(),
+    );
+    assert_eq!(a.len(), b.len());
+    let diff = a
+        .iter()
+        .zip(&b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    assert!(diff < 1e-12, "setup vs scenario: {diff} ({s:?})");
+    let composite = GOOD.replace(
+        "kind = \"feedback_linearization\"\npoles = 20.0",
+        "kind = \"composite_control\"\nkp = 100.0\nkd = 20.0\nzeta = 0.7",
+    );
+    assert!(Setup::from_toml_str(&composite).unwrap().build().is_ok());
+    let shaping = GOOD.replace(
+        "kind = \"feedback_linearization\"\npoles = 20.0",
+        "kind = \"inertia_shaping\"\nb_theta = 0.05\n[controller.outer]\nkind = \"motor_pd\"\nkp = 100.0",
+    );
+    let (key, _, line) = setup_error(&shaping);
+    assert_eq!((key.as_str(), line), ("controller.outer.kd", None));
+    let (key, reason, _) = setup_error(&GOOD.replace(
+        "kind = \"feedback_linearization\"\npoles = 20.0",
+        "kind = \"inertia_shaping\"\nb_theta = 0.05",
+    ));
+    assert_eq!(key, "controller.outer", "{reason}");
+    let (key, _, line) = setup_error(&GOOD.replace(
+        "kind = \"feedback_linearization\"\npoles = 20.0",
+        "kind = \"inertia_shaping\"\nb_theta = 0.05\n[controller.outer]\nkind = \"motor_pd\"\n\
+         kp = 1.0\nkd = 1.0\nrobot = { model = \"ur5\" }",
+    ));
+    assert_eq!((key.as_str(), line), ("controller.outer.robot", Some(13)));
+}

@@ -520,9 +520,12 @@ pub(super) fn build(setup: &Setup, base: &Path) -> Result<Experiment> {
                 reference.is_some(),
             )?;
             // A regulator is measured against its set-point.
-            if REGULATORS.contains(&law.kind())
-                && let Some(t) = &target
-            {
+            let regulator = REGULATORS.contains(&law.kind())
+                || (law.kind() == "inertia_shaping"
+                    && c.outer
+                        .as_ref()
+                        .is_some_and(|o| REGULATORS.contains(&o.kind.as_str())));
+            if regulator && let Some(t) = &target {
                 measured = Some(at("controller.target", Constant::new(t))?.into());
             }
             let mut lc = LawController::new(law);

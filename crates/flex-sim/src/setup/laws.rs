@@ -2,8 +2,8 @@
 
 use flex_ctrl::{
     CancellingPd, CompositeControl, ElasticDrives, ElasticLaw, FeedbackLinearization, Feedforward,
-    FlGains, GravityCancellation, LinearTracking, MotorPd, PdConstantGravity, PdGains,
-    PdOnlineGravity, PdQuasiStatic, ReferenceSample,
+    FlGains, GravityCancellation, InertiaShaping, LinearTracking, MotorPd, PdConstantGravity,
+    PdGains, PdOnlineGravity, PdQuasiStatic, ReferenceSample,
 };
 use flex_dyn::Model;
 
@@ -47,6 +47,7 @@ pub(super) const ELASTIC_LAWS: &[&str] = &[
     "feedback_linearization",
     "linear_tracking",
     "composite_control",
+    "inertia_shaping",
 ];
 
 pub(super) fn elastic_law(
@@ -133,6 +134,54 @@ pub(super) fn elastic_law(
         "linear_tracking" => {
             needs_reference("linear_tracking")?;
             Box::new(at(key, LinearTracking::new(model, drives, &pd()?))?)
+        }
+        "inertia_shaping" => {
+            let outer = required("controller.outer", c.outer.as_deref())?;
+            if outer.kind == "inertia_shaping" {
+                return Err(bad(
+                    "controller.outer.kind",
+                    "an inertia shaping inside an inertia shaping: give the motor-side law",
+                ));
+            }
+            let b_theta = per_joint(
+                "controller.b_theta",
+                required("controller.b_theta", c.b_theta.as_ref())?,
+                n,
+            )?;
+            // What the whole controller has, not its inner law.
+            for (given, what) in [
+                (outer.drives.is_some(), "drives"),
+                (outer.robot.is_some(), "robot"),
+                (outer.tau0.is_some(), "tau0"),
+                (outer.b_theta.is_some(), "b_theta"),
+                (outer.outer.is_some(), "outer"),
+            ] {
+                if given {
+                    return Err(bad(
+                        &format!("controller.outer.{what}"),
+                        format!("give {what} in [controller], not in [controller.outer]"),
+                    ));
+                }
+            }
+            let own_target = outer
+                .target
+                .as_ref()
+                .map(|t| per_joint("controller.outer.target", t, n))
+                .transpose()?;
+            // The outer law is built for the robot it sees: motor inertia B_θ.
+            let seen = at(
+                "controller.b_theta",
+                drives.clone().with_motor_inertia(&b_theta),
+            )?;
+            let outer_law = elastic_law(
+                outer,
+                model,
+                &seen,
+                own_target.as_deref().or(target),
+                has_reference,
+            )
+            .map_err(|e| e.rekeyed("controller.", "controller.outer."))?;
+            Box::new(at(key, InertiaShaping::new(drives, &b_theta, outer_law))?)
         }
         "composite_control" => {
             needs_reference("composite_control")?;

@@ -204,6 +204,14 @@ pub struct ControllerSpec {
     /// derivatives are used).
     #[serde(default)]
     pub stiffness_reference: Option<ProfileSpec>,
+    /// `inertia_shaping`: the apparent motor inertia B_θ (scalar or per joint, > 0) the
+    /// joint-torque feedback gives the motors (001 slides, "Full-state feedback").
+    #[serde(default)]
+    pub b_theta: Option<Values>,
+    /// `inertia_shaping`: the motor-side law that runs inside it on the robot with motor
+    /// inertia B_θ (a table with its own `kind`, gains, target …; `[controller.outer]`).
+    #[serde(default)]
+    pub outer: Option<Box<ControllerSpec>>,
     /// `composite_control`: the damping ratio ζ of the fast joint-torque dynamics (default 0.7).
     #[serde(default)]
     pub zeta: Option<f64>,
