@@ -8,7 +8,7 @@
 //!
 //! | trait | state | output | laws |
 //! | --- | --- | --- | --- |
-//! | [`ElasticLaw`] | [`ElasticState`] (q, θ, q̇, θ̇; n each) | τ (n) | [`GravityCancellation`], [`CancellingPd`], [`MotorPd`], [`PdConstantGravity`], [`PdOnlineGravity`], [`PdQuasiStatic`], [`FeedbackLinearization`], [`LinearTracking`], [`NonlinearCancellation`] |
+//! | [`ElasticLaw`] | [`ElasticState`] (q, θ, q̇, θ̇; n each) | τ (n) | [`GravityCancellation`], [`CancellingPd`], [`MotorPd`], [`PdConstantGravity`], [`PdOnlineGravity`], [`PdQuasiStatic`], [`FeedbackLinearization`], [`LinearTracking`], [`TorqueTracking`], [`NonlinearCancellation`] |
 //! | [`AntagonisticLaw`] | [`AntagonisticState`] (θ, θ̇: m·n, motor-major) | (τ₁ …, τ₂ …) (m·n) | [`VsaCancellation`], [`AntagonisticConstantCancellation`] |
 //! | [`VariableStiffnessLaw`] | [`VsState`] (q, q̇, θ, θ̇, k, k̇) | τ (n) and the stiffness input (n) | [`VariableStiffnessFl`] |
 //!
@@ -17,6 +17,10 @@
 //! absent = 0) and the reference sample q_d … q_d⁽⁴⁾ of the tracking laws (required by
 //! them). Set-point regulators use the set-point they were built with (`set_target`) and
 //! ignore both. [`ElasticLaw::kind`] is the snake_case name a setup file uses for the law.
+//! The tracking laws on a [`DampedFeedforward`](crate::DampedFeedforward) ([`LinearTracking`]
+//! with spring damping, [`TorqueTracking`]) are dynamic: they integrate the internal dynamics
+//! of the 001 slides ("Presence of dissipative terms") up to the command's time `t`, so give
+//! them the true time of each control instant; [`ElasticLaw::reset`] restarts them.
 //!
 //! Embedding a law in a Rust loop:
 //!
@@ -49,6 +53,7 @@ use nalgebra::DVector;
 
 use crate::antagonistic::{AntagonisticConstantCancellation, AntagonisticState, VsaCancellation};
 use crate::check::check_size;
+use crate::elastic::TorqueTracking;
 use crate::elastic::{
     CancellingPd, ElasticState, FeedbackLinearization, GravityCancellation, LinearTracking,
     MotorPd, PdConstantGravity, PdOnlineGravity, PdQuasiStatic, Reference,
@@ -316,8 +321,18 @@ elastic_law!(
     "feedback_linearization",
     |law, s, cmd| law.compute(s, cmd.require_reference("feedback_linearization")?)
 );
-elastic_law!(LinearTracking, "linear_tracking", |law, s, cmd| law
-    .compute(s, cmd.require_reference("linear_tracking")?));
+elastic_law!(
+    LinearTracking,
+    "linear_tracking",
+    |law, s, cmd| law.compute_at(cmd.t, s, cmd.require_reference("linear_tracking")?),
+    reset = reset
+);
+elastic_law!(
+    TorqueTracking,
+    "torque_tracking",
+    |law, s, cmd| law.compute(cmd.t, s, cmd.require_reference("torque_tracking")?),
+    reset = reset
+);
 elastic_law!(
     NonlinearCancellation,
     "nonlinear_cancellation",

@@ -13,6 +13,7 @@
 //! | 001 "Single flexible joint example" | one elastic joint: θ/τ, q/τ; PD from link/motor sensors, closed-loop poles and stability | [`elastic::single_joint`]: [`SingleJoint`], [`Sensors`], [`SingleJointPd`], [`SingleJointClosedLoop`], [`polynomial_roots`] |
 //! | 001 "Feedback linearization" | exact linearization, relative degree 4 | [`elastic::tracking`]: [`FeedbackLinearization`], gains [`FlGains`] |
 //! | 001 "Computed torque", "Linear control" | feedforward τ_d, θ_d, θ̇_d; linear tracking | [`elastic::tracking`]: [`Feedforward`], [`LinearTracking`] |
+//! | 001 "Presence of dissipative terms", "Linear control" | spring damping D: feedforward through the internal dynamics; torque tracking | [`elastic::damped`]: [`DampedFeedforward`], [`TorqueTracking`] |
 //! | (22–30) | nonlinear flexibility: cancellation (26), φ₀ of (28), φ̇₀ of (30) | [`nonlinear`]: [`NonlinearCancellation`]; joints [`NonlinearJoints`] |
 //! | (29), VSA-II of Sect. 5.2 | characteristics τ_e(φ), σ, σ′, σ″; the inverse (28) | [`transmission`]: [`Linear`], [`Cubic`], [`VsaII`], [`Characteristic`], [`solve_deformation`] |
 //! | (40), (43), Fig. 6 | antagonistic target deformations by warm-started Newton; their rates | [`antagonistic::solver`]: [`AntagonisticNewton`], [`solve_antagonistic`], [`antagonistic_rates`] |
@@ -64,6 +65,7 @@ pub use elastic::{
     PdConstantGravity, PdGains, PdOnlineGravity, PdQuasiStatic, QuasiStaticOptions, Reference,
     Sensors, SingleJoint, SingleJointClosedLoop, SingleJointPd, TransferFunction, polynomial_roots,
 };
+pub use elastic::{DampedFeedforward, DampedFeedforwardOutput, TorqueTracking};
 pub use error::{CtrlError, Result};
 pub use jet::{Jet, Real};
 pub use joints::{NonlinearJoints, SharedTransmission, TransmissionJoints, VsaJoints};

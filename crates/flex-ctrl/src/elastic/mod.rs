@@ -15,12 +15,14 @@
 //! | [`regulation`] | the motor-PD baselines: [`MotorPd`], [`PdConstantGravity`], [`PdOnlineGravity`], [`PdQuasiStatic`] | 001 "Regulation" |
 //! | [`single_joint`] | [`SingleJoint`]: one elastic joint without gravity, θ/τ and q/τ, PD with link/motor [`Sensors`], closed-loop poles | 001 "Single flexible joint example" |
 //! | [`tracking`] | [`FeedbackLinearization`], [`Feedforward`], [`LinearTracking`] | 001 "Trajectory tracking" |
+//! | [`damped`] | [`DampedFeedforward`] (internal dynamics D θ̇_d + K θ_d = y_d), [`TorqueTracking`] | 001 "Presence of dissipative terms", "Linear control" |
 //!
 //! Every controller is built once (it owns its workspace) and its `compute` neither allocates
 //! nor panics; non-finite or mis-sized inputs return an error instead of a torque, and a
 //! torque is never NaN/inf.
 
 pub mod cancellation;
+pub mod damped;
 pub mod drives;
 pub mod gains;
 pub mod regulation;
@@ -29,6 +31,7 @@ pub mod state;
 pub mod tracking;
 
 pub use cancellation::{CancellingPd, GravityCancellation};
+pub use damped::{DampedFeedforward, DampedFeedforwardOutput, TorqueTracking};
 pub use drives::{ElasticDrives, ElasticDrivesBuilder};
 pub use gains::{FlGains, PdGains};
 pub use regulation::{

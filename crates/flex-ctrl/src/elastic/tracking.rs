@@ -8,7 +8,8 @@
 //! - [`Feedforward`] — the nominal τ_d, θ_d, θ̇_d along q_d(t) ("computed torque" of the
 //!   reduced model, with the viscous terms);
 //! - [`LinearTracking`] — τ = τ_d + K_P(θ_d − θ) + K_D(θ̇_d − θ̇) ("even simpler realization
-//!   using only motor measures").
+//!   using only motor measures"), on the [`DampedFeedforward`] of [`crate::elastic::damped`]
+//!   (any spring damping D ≥ 0).
 //!
 //! The formulas: from (1), τ_rnea(q, q̇, q̈) + D_q q̇ = K(θ − q); differentiating twice,
 //! θ̈ = q̈ + K⁻¹(τ̈_rnea + D_q q⁽³⁾); substituting in (2) gives the torque above.
@@ -17,10 +18,11 @@ use flex_dyn::{Data, Model, rnea_derivatives};
 use nalgebra::DVector;
 
 use crate::check::{check_input, check_output, check_size, getters, izip};
+use crate::elastic::damped::DampedFeedforward;
 use crate::elastic::drives::ElasticDrives;
 use crate::elastic::gains::{FlGains, PdGains};
 use crate::elastic::state::{ElasticRobot, ElasticState, LinkWork};
-use crate::error::Result;
+use crate::error::{CtrlError, Result};
 
 /// A reference link trajectory sample q_d and its first four time derivatives (each size nv).
 #[derive(Debug, Clone, Copy)]
@@ -267,19 +269,28 @@ impl Feedforward {
 
 /// Feedforward plus motor PD on the trajectory errors:
 /// τ = τ_d + K_P(θ_d − θ) + K_D(θ̇_d − θ̇) (001 slides, "Linear control").
+///
+/// τ_d, θ_d, θ̇_d come from a [`DampedFeedforward`], so any spring damping D ≥ 0 is accepted
+/// (001 slides, "Presence of dissipative terms"); with D = 0 they are those of
+/// [`Feedforward`] bit for bit. With D ≠ 0 the feedforward integrates its internal dynamics
+/// in time: call [`LinearTracking::compute_at`] at the control instants (the [`ElasticLaw`]
+/// path passes the command's time) — [`LinearTracking::compute`], which has no time, is only
+/// for D = 0.
+///
+/// [`ElasticLaw`]: crate::ElasticLaw
 #[derive(Debug, Clone)]
 pub struct LinearTracking {
-    ff: Feedforward,
+    ff: DampedFeedforward,
     gains: PdGains,
     tau: DVector<f64>,
 }
 
 impl LinearTracking {
-    /// Build the law.
+    /// Build the law (any spring damping D ≥ 0).
     pub fn new(model: &Model, drives: &ElasticDrives, gains: &PdGains) -> Result<Self> {
         gains.check(model.nv())?;
         Ok(Self {
-            ff: Feedforward::new(model, drives)?,
+            ff: DampedFeedforward::new(model, drives)?,
             gains: gains.clone(),
             tau: DVector::zeros(model.nv()),
         })
@@ -290,11 +301,40 @@ impl LinearTracking {
         self.tau.len()
     }
 
-    /// Motor torque at the measured state for the reference sample.
+    /// Motor torque at the measured state for the reference sample, for drives without
+    /// spring damping (then the feedforward is algebraic and time plays no role).
+    ///
+    /// # Errors
+    /// [`CtrlError::MissingCommand`] if some joint has D ≠ 0: the feedforward then has
+    /// internal dynamics and needs the time — use [`LinearTracking::compute_at`] or the
+    /// [`ElasticLaw`](crate::ElasticLaw) path; otherwise as [`LinearTracking::compute_at`].
     pub fn compute(&mut self, s: &ElasticState<'_>, r: &Reference<'_>) -> Result<&DVector<f64>> {
+        if self.ff.is_dynamic() {
+            return Err(CtrlError::MissingCommand {
+                law: "linear_tracking",
+                what: "time t (with spring damping D != 0 the feedforward integrates its \
+                       internal dynamics: call LinearTracking::compute_at(t, ..) or \
+                       ElasticLaw::compute_into with the command's t)",
+            });
+        }
+        self.compute_at(0.0, s, r)
+    }
+
+    /// Motor torque at time `t` for the measured state and the reference sample at `t`; the
+    /// feedforward integrates its internal dynamics to `t` ([`DampedFeedforward::compute`]).
+    /// Allocation free.
+    ///
+    /// # Errors
+    /// [`CtrlError::DimensionMismatch`], [`CtrlError::NonFinite`].
+    pub fn compute_at(
+        &mut self,
+        t: f64,
+        s: &ElasticState<'_>,
+        r: &Reference<'_>,
+    ) -> Result<&DVector<f64>> {
         let n = self.tau.len();
         s.check(n)?;
-        let out = self.ff.compute(r)?;
+        let out = self.ff.compute(t, r)?;
         for (t, (tau_d, th_d, w_d), (th, w), (kp, kd)) in izip!(
             self.tau.as_mut_slice().iter_mut(),
             izip!(
@@ -314,8 +354,18 @@ impl LinearTracking {
         Ok(&self.tau)
     }
 
+    /// Forget the feedforward's anchor ([`DampedFeedforward::reset`]).
+    pub fn reset(&mut self) {
+        self.ff.reset();
+    }
+
     /// The feedforward part.
-    pub fn feedforward(&self) -> &Feedforward {
+    pub fn feedforward(&self) -> &DampedFeedforward {
         &self.ff
+    }
+
+    /// The feedforward part, mutably (e.g. [`DampedFeedforward::set_initial_motor_position`]).
+    pub fn feedforward_mut(&mut self) -> &mut DampedFeedforward {
+        &mut self.ff
     }
 }

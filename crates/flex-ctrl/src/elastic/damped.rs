@@ -1,0 +1,563 @@
+//! Trajectory tracking with spring damping (001 slides, 001_531fe8eb57572bd9.txt, "Presence
+//! of dissipative terms" and "Linear control"):
+//!
+//! - [`DampedFeedforward`] — the nominal motor trajectory θ_d, θ̇_d, θ̈_d, the nominal torque
+//!   τ_d and the nominal joint torque τ_J,d = K(θ_d − q_d) along q_d(t) for drives with spring
+//!   damping D ≥ 0, where θ_d is the state of the internal dynamics;
+//! - [`TorqueTracking`] — the second linear-control law of the slides,
+//!   τ = τ_d + K_P,θ(θ_d − θ) + K_D,θ(θ̇_d − θ̇) + K_P,J(τ_J,d − τ_J) + K_D,J(τ̇_J,d − τ̇_J).
+//!
+//! # The internal dynamics (slides, "Presence of dissipative terms")
+//!
+//! With the spring damping D of the reduced model (module [`crate::elastic::drives`]), the
+//! link equation along q_d(t) no longer fixes θ_d algebraically:
+//!
+//! ```text
+//! M(q_d)q̈_d + n(q_d, q̇_d) + (D + F_q)q̇_d + K q_d = D θ̇_d + K θ_d          (link equation)
+//!     y_d := τ_rnea(q_d, q̇_d, q̈_d) + (D + F_q)q̇_d + K q_d
+//!     D θ̇_d + K θ_d = y_d(t),   D θ̈_d + K θ̇_d = w_d := ẏ_d = τ̇_rnea + (D + F_q)q̈_d + K q̇_d
+//! τ_d = M(q_d)q̈_d + n(q_d, q̇_d) + F_q q̇_d + B θ̈_d + F_θ θ̇_d                  (nominal torque)
+//! ```
+//!
+//! θ_d is the state of a first-order, asymptotically stable linear system per joint (pole
+//! −K/D) forced by y_d(t), "to be solved for given initial condition"; q_d needs only a
+//! continuously differentiable acceleration (y_d and ẏ_d need q_d … q_d⁽³⁾). Then
+//! θ̇_d = (y_d − Kθ_d)/D and θ̈_d = (w_d − Kθ̇_d)/D. Joints with D = 0 are algebraic: for them
+//! the formulas of [`Feedforward`](crate::elastic::Feedforward) are used unchanged (they need
+//! q_d⁽⁴⁾), so with D = 0 on every joint [`DampedFeedforward`] returns bit for bit what
+//! `Feedforward` returns.
+//!
+//! # The integrator
+//!
+//! [`DampedFeedforward`] keeps an anchor (t_a, θ_d(t_a), y_d(t_a), ẏ_d(t_a)). A call at t
+//! represents the forcing over [t_a, t] by the cubic Hermite interpolant p(s) of (y_d, ẏ_d)
+//! at both ends and takes the *exact* solution of D θ̇ + K θ = p(s) from θ_d(t_a), per damped
+//! joint, with a = K/D and h = t − t_a:
+//!
+//! - for |a·h| ≥ 1, the polynomial particular solution
+//!   θ_p = K⁻¹[p − (D/K)p′ + (D/K)²p″ − (D/K)³p‴] plus the decayed homogeneous part:
+//!   θ(h) = θ_p(h) + e^{−ah}(θ(0) − θ_p(0));
+//! - for |a·h| < 1, the Taylor series of that exact solution about s = 0,
+//!   θ⁽ᵏ⁺¹⁾(0) = (p⁽ᵏ⁾(0) − Kθ⁽ᵏ⁾(0))/D, summed until a term is below 1e-17 of the sum (at
+//!   most 30 terms; |a·h| < 1 makes them fall like (ah)ᵏ/k!), which avoids the cancellation
+//!   of the first form for short steps.
+//!
+//! The only approximation is the forcing's interpolation (error ≤ h⁴·max|y_d⁽⁴⁾|/384): a
+//! step is exact for a forcing that is a cubic in t, and for the short gaps of a control
+//! loop (h = 50 µs … 1 ms) accurate to rounding for smooth references. Forward in time the
+//! step is unconditionally stable (|e^{−ah}| ≤ 1 for any h ≥ 0). Backward (h < 0) it is the
+//! exact backward solution, which amplifies deviations from the slow manifold by e^{a|h|} —
+//! harmless for the short backward jumps of a simulator, not for long ones.
+//!
+//! # Calling convention
+//!
+//! [`DampedFeedforward`] is a *dynamic* law: call it at the control instants, in any order
+//! (RK4 stage times t, t + h/2, t + h/2, t + h in continuous simulation, once per period when
+//! sampled); each call integrates from the previous call's time to its own and re-anchors
+//! there. Repeated calls at the same time return the same θ_d. The first call after
+//! construction or [`DampedFeedforward::reset`] starts the internal dynamics at
+//! θ_d(t₀) = the value given with [`DampedFeedforward::set_initial_motor_position`], or by
+//! default at θ_d(t₀) = K⁻¹(y_d(t₀) − D·ẏ_d(t₀)/K), the slow manifold to first order (the
+//! rest state θ̇_d = 0 for a reference that starts at rest).
+//! [`DampedFeedforward::initial_motor_state`] gives (θ_d(t₀), θ̇_d(t₀)) without changing the
+//! law, so that a simulation can start the plant on the nominal trajectory.
+
+#[cfg(not(feature = "std"))]
+use num_traits::Float;
+
+use flex_dyn::{Data, HighOrderOptions, Model, rnea_derivatives_with};
+use nalgebra::DVector;
+
+use crate::check::{check_input, check_output, getters, izip};
+use crate::elastic::drives::ElasticDrives;
+use crate::elastic::gains::PdGains;
+use crate::elastic::state::{ElasticRobot, ElasticState};
+use crate::elastic::tracking::Reference;
+use crate::error::{CtrlError, Result};
+
+/// A Taylor term below this fraction of the sum ends the series (module docs).
+const TAYLOR_TOLERANCE: f64 = 1e-17;
+/// At most this many Taylor terms (|a·h| < 1: the 30th is below 1/30! ≈ 4e-33 of the first).
+const TAYLOR_MAX_TERMS: usize = 30;
+
+/// θ(t_a + h) of one joint's internal dynamics D θ̇ + K θ = p(s) (module docs, "The
+/// integrator"), from θ(t_a) = `theta0`, with p the cubic Hermite interpolant of
+/// (y, ẏ) = `start` at s = 0 and `end` at s = h. Exact for that p; `h` of either sign.
+fn internal_step(k: f64, d: f64, theta0: f64, h: f64, start: (f64, f64), end: (f64, f64)) -> f64 {
+    if h == 0.0 {
+        return theta0;
+    }
+    let ((y0, w0), (y1, w1)) = (start, end);
+    let x = k / d * h;
+    let dy = y1 - y0;
+    if x.abs() < 1.0 {
+        // p(s) = Σ f_j (s/h)^j: f_j = p⁽ʲ⁾(0)hʲ/j!, the Hermite coefficients times hʲ
+        // (no division by h, so a tiny step is as accurate as any other).
+        let forcing = [
+            y0,
+            w0 * h,
+            3.0 * dy - (2.0 * w0 + w1) * h,
+            (w0 + w1) * h - 2.0 * dy,
+        ];
+        // T_j = θ⁽ʲ⁾(0)hʲ/j!: T_{j+1} = (h f_j / D − a h T_j)/(j + 1).
+        let mut term = theta0;
+        let mut sum = 0.0;
+        for j in 0..TAYLOR_MAX_TERMS {
+            let f = forcing.get(j).copied().unwrap_or(0.0);
+            term = (h * f / d - x * term) / (j + 1) as f64;
+            sum += term;
+            if j >= forcing.len() - 1 && term.abs() <= TAYLOR_TOLERANCE * (theta0 + sum).abs() {
+                break;
+            }
+        }
+        theta0 + sum
+    } else {
+        let inv_h = 1.0 / h;
+        let slope = dy * inv_h;
+        // p″(0), p‴ (constant) and p″(h) of the Hermite cubic.
+        let p2_start = 2.0 * (3.0 * slope - 2.0 * w0 - w1) * inv_h;
+        let p3 = 6.0 * (w0 + w1 - 2.0 * slope) * inv_h * inv_h;
+        let p2_end = p2_start + p3 * h;
+        let tau = d / k;
+        let (tau2, tau3) = (tau * tau, tau * tau * tau);
+        let particular_start = (y0 - tau * w0 + tau2 * p2_start - tau3 * p3) / k;
+        let particular_end = (y1 - tau * w1 + tau2 * p2_end - tau3 * p3) / k;
+        particular_end + (-x).exp() * (theta0 - particular_start)
+    }
+}
+
+/// The nominal motor trajectory along q_d(t) for drives with spring damping D ≥ 0 (001
+/// slides, "Presence of dissipative terms"): θ_d from the internal dynamics
+/// D θ̇_d + K θ_d = y_d(t), then θ̇_d, θ̈_d, τ_d and τ_J,d (module docs: formulas, integrator,
+/// calling convention). Joints with D = 0 use the algebraic formulas of
+/// [`Feedforward`](crate::elastic::Feedforward), bit for bit.
+///
+/// A dynamic law: [`DampedFeedforward::compute`] takes the time and integrates from the
+/// previous call; [`DampedFeedforward::reset`] forgets.
+#[derive(Debug, Clone)]
+pub struct DampedFeedforward {
+    robot: ElasticRobot,
+    data: Data,
+    /// Some joint has D = 0 (its θ̇_d needs τ̈_rnea, hence q_d⁽⁴⁾).
+    algebraic: bool,
+    /// t_a of the anchor; `None` after construction or `reset`.
+    anchor: Option<f64>,
+    anchor_theta: DVector<f64>,
+    anchor_y: DVector<f64>,
+    anchor_dy: DVector<f64>,
+    /// θ_d(t₀) of the first call, if `has_initial` (the user gave one).
+    initial: DVector<f64>,
+    has_initial: bool,
+    /// y_d and ẏ_d of the last evaluation.
+    y: DVector<f64>,
+    dy: DVector<f64>,
+    tau_d: DVector<f64>,
+    theta_d: DVector<f64>,
+    dtheta_d: DVector<f64>,
+    ddtheta_d: DVector<f64>,
+    tau_j: DVector<f64>,
+    dtau_j: DVector<f64>,
+}
+
+/// The outputs of [`DampedFeedforward::compute`] (001 slides, "Presence of dissipative
+/// terms", "Linear control").
+#[derive(Debug, Clone, Copy)]
+pub struct DampedFeedforwardOutput<'a> {
+    /// Nominal motor torque τ_d.
+    pub tau: &'a DVector<f64>,
+    /// Nominal motor position θ_d (the state of the internal dynamics).
+    pub theta: &'a DVector<f64>,
+    /// Nominal motor velocity θ̇_d = (y_d − Kθ_d)/D.
+    pub dtheta: &'a DVector<f64>,
+    /// Nominal motor acceleration θ̈_d = (ẏ_d − Kθ̇_d)/D.
+    pub ddtheta: &'a DVector<f64>,
+    /// Nominal joint torque τ_J,d = K(θ_d − q_d).
+    pub tau_j: &'a DVector<f64>,
+    /// Its rate τ̇_J,d = K(θ̇_d − q̇_d).
+    pub dtau_j: &'a DVector<f64>,
+}
+
+impl DampedFeedforward {
+    /// Build the feedforward for `model` with `drives` (any spring damping D ≥ 0).
+    ///
+    /// # Errors
+    /// [`CtrlError::DimensionMismatch`] unless there is one drive per joint.
+    pub fn new(model: &Model, drives: &ElasticDrives) -> Result<Self> {
+        let robot = ElasticRobot::new(model, drives)?;
+        let n = model.nv();
+        let z = || DVector::zeros(n);
+        Ok(Self {
+            algebraic: drives.spring_damping().iter().any(|d| *d == 0.0),
+            robot,
+            data: Data::new(model),
+            anchor: None,
+            anchor_theta: z(),
+            anchor_y: z(),
+            anchor_dy: z(),
+            initial: z(),
+            has_initial: false,
+            y: z(),
+            dy: z(),
+            tau_d: z(),
+            theta_d: z(),
+            dtheta_d: z(),
+            ddtheta_d: z(),
+            tau_j: z(),
+            dtau_j: z(),
+        })
+    }
+
+    /// Number of joints.
+    pub fn nv(&self) -> usize {
+        self.tau_d.len()
+    }
+
+    /// Whether the feedforward has internal dynamics (some joint has D ≠ 0): then its output
+    /// depends on the time and on the previous calls.
+    pub fn is_dynamic(&self) -> bool {
+        self.robot.drives.has_spring_damping()
+    }
+
+    /// The drives it was built with.
+    pub fn drives(&self) -> &ElasticDrives {
+        &self.robot.drives
+    }
+
+    /// τ_d, θ_d, θ̇_d, θ̈_d, τ_J,d, τ̇_J,d at time `t` for the reference sample `r` at `t`:
+    /// integrates the internal dynamics from the previous call (or starts them, module docs)
+    /// and re-anchors at `t`. Allocation free.
+    ///
+    /// # Errors
+    /// [`CtrlError::NonFinite`] for a non-finite `t` or reference, or if an output would not
+    /// be finite (e.g. a long backward jump); [`CtrlError::DimensionMismatch`]. On error the
+    /// anchor is unchanged.
+    pub fn compute(&mut self, t: f64, r: &Reference<'_>) -> Result<DampedFeedforwardOutput<'_>> {
+        self.evaluate(t, r)?;
+        self.anchor = Some(t);
+        self.anchor_theta.copy_from(&self.theta_d);
+        self.anchor_y.copy_from(&self.y);
+        self.anchor_dy.copy_from(&self.dy);
+        Ok(self.output())
+    }
+
+    /// (θ_d(t₀), θ̇_d(t₀)): what [`DampedFeedforward::compute`] at (`t0`, `r`) would return,
+    /// without changing the law — after construction or [`DampedFeedforward::reset`] the start
+    /// of the internal dynamics (module docs), otherwise the state integrated from the anchor.
+    /// Start a simulated plant at (q_d(t₀), θ_d(t₀), q̇_d(t₀), θ̇_d(t₀)) to put it on the
+    /// nominal trajectory. Overwrites the outputs of the last call.
+    ///
+    /// # Errors
+    /// As [`DampedFeedforward::compute`].
+    pub fn initial_motor_state(
+        &mut self,
+        t0: f64,
+        r: &Reference<'_>,
+    ) -> Result<(&DVector<f64>, &DVector<f64>)> {
+        self.evaluate(t0, r)?;
+        Ok((&self.theta_d, &self.dtheta_d))
+    }
+
+    /// Start the internal dynamics at θ_d(t₀) = `theta0` (size n, finite; only the entries of
+    /// joints with D ≠ 0 are used) at the first call after construction or
+    /// [`DampedFeedforward::reset`] — this one and every later one, until
+    /// [`DampedFeedforward::clear_initial_motor_position`]. A call while anchored does not
+    /// restart the integration: call [`DampedFeedforward::reset`] for that.
+    ///
+    /// # Errors
+    /// [`CtrlError::DimensionMismatch`], [`CtrlError::NonFinite`].
+    pub fn set_initial_motor_position(&mut self, theta0: &[f64]) -> Result<()> {
+        check_input("initial motor position theta_d(t0)", theta0, self.nv())?;
+        self.initial.copy_from_slice(theta0);
+        self.has_initial = true;
+        Ok(())
+    }
+
+    /// Back to the default start θ_d(t₀) = K⁻¹(y_d(t₀) − D·ẏ_d(t₀)/K) (module docs).
+    pub fn clear_initial_motor_position(&mut self) {
+        self.has_initial = false;
+    }
+
+    /// Forget the anchor: the next call starts the internal dynamics again (module docs).
+    pub fn reset(&mut self) {
+        self.anchor = None;
+    }
+
+    /// The time of the last call (the anchor), `None` after construction or `reset`.
+    pub fn anchor_time(&self) -> Option<f64> {
+        self.anchor
+    }
+
+    getters! {
+        /// τ_d of the last call.
+        pub fn nominal_torque -> DVector<f64> = tau_d;
+        /// θ_d of the last call.
+        pub fn motor_position -> DVector<f64> = theta_d;
+        /// θ̇_d of the last call.
+        pub fn motor_velocity -> DVector<f64> = dtheta_d;
+        /// θ̈_d of the last call.
+        pub fn motor_acceleration -> DVector<f64> = ddtheta_d;
+        /// τ_J,d = K(θ_d − q_d) of the last call.
+        pub fn joint_torque -> DVector<f64> = tau_j;
+        /// τ̇_J,d = K(θ̇_d − q̇_d) of the last call.
+        pub fn joint_torque_rate -> DVector<f64> = dtau_j;
+    }
+
+    fn output(&self) -> DampedFeedforwardOutput<'_> {
+        DampedFeedforwardOutput {
+            tau: &self.tau_d,
+            theta: &self.theta_d,
+            dtheta: &self.dtheta_d,
+            ddtheta: &self.ddtheta_d,
+            tau_j: &self.tau_j,
+            dtau_j: &self.dtau_j,
+        }
+    }
+
+    /// The outputs at (`t`, `r`) and y_d, ẏ_d into the buffers; the anchor is not touched.
+    fn evaluate(&mut self, t: f64, r: &Reference<'_>) -> Result<()> {
+        if !t.is_finite() {
+            return Err(CtrlError::NonFinite { what: "time t" });
+        }
+        let model = &self.robot.model;
+        r.check(model.nv())?;
+        let d = rnea_derivatives_with(
+            model,
+            &mut self.data,
+            r.q,
+            r.dq,
+            r.ddq,
+            r.d3q,
+            Some(r.d4q),
+            HighOrderOptions {
+                gravity: true,
+                second_derivative: self.algebraic,
+            },
+        )?;
+        let dr = &self.robot.drives;
+        let gap = self.anchor.map(|ta| t - ta);
+        let has_initial = self.has_initial;
+        for (
+            (out_tau, out_th, out_w, out_a),
+            (out_y, out_dy),
+            (b, k, d_q, d_th, ds),
+            (q, dq, ddq, d3q),
+            (tau, dtau, ddtau),
+            (th_a, y_a, dy_a, th_0),
+        ) in izip!(
+            izip!(
+                self.tau_d.as_mut_slice().iter_mut(),
+                self.theta_d.as_mut_slice().iter_mut(),
+                self.dtheta_d.as_mut_slice().iter_mut(),
+                self.ddtheta_d.as_mut_slice().iter_mut()
+            ),
+            izip!(
+                self.y.as_mut_slice().iter_mut(),
+                self.dy.as_mut_slice().iter_mut()
+            ),
+            izip!(
+                dr.motor_inertia().as_slice().iter(),
+                dr.stiffness().as_slice().iter(),
+                dr.link_damping().as_slice().iter(),
+                dr.motor_damping().as_slice().iter(),
+                dr.spring_damping().as_slice().iter()
+            ),
+            izip!(r.q, r.dq, r.ddq, r.d3q),
+            izip!(
+                d.tau.as_slice().iter(),
+                d.dtau.as_slice().iter(),
+                d.ddtau.as_slice().iter()
+            ),
+            izip!(
+                self.anchor_theta.as_slice().iter(),
+                self.anchor_y.as_slice().iter(),
+                self.anchor_dy.as_slice().iter(),
+                self.initial.as_slice().iter()
+            ),
+        ) {
+            // The link equation along q_d: D θ̇_d + K θ_d = y_d, its derivative = ẏ_d.
+            let y = tau + (ds + d_q) * dq + k * q;
+            let dy = dtau + (ds + d_q) * ddq + k * dq;
+            (*out_y, *out_dy) = (y, dy);
+            if *ds == 0.0 {
+                // Algebraic (Feedforward, term for term).
+                *out_th = q + (tau + d_q * dq) / k;
+                *out_w = dq + (dtau + d_q * ddq) / k;
+                *out_tau = tau + d_q * dq + d_th * *out_w + b * ddq + b / k * (ddtau + d_q * d3q);
+                *out_a = ddq + (ddtau + d_q * d3q) / k;
+            } else {
+                let th = match gap {
+                    Some(h) => internal_step(*k, *ds, *th_a, h, (*y_a, *dy_a), (y, dy)),
+                    None if has_initial => *th_0,
+                    None => (y - ds / k * dy) / k,
+                };
+                let w = (y - k * th) / ds;
+                let a = (dy - k * w) / ds;
+                *out_th = th;
+                *out_w = w;
+                *out_a = a;
+                *out_tau = tau + d_q * dq + b * a + d_th * w;
+            }
+        }
+        for (tj, dtj, (k, q, dq), (th, w)) in izip!(
+            self.tau_j.as_mut_slice().iter_mut(),
+            self.dtau_j.as_mut_slice().iter_mut(),
+            izip!(dr.stiffness().as_slice().iter(), r.q, r.dq),
+            izip!(
+                self.theta_d.as_slice().iter(),
+                self.dtheta_d.as_slice().iter()
+            )
+        ) {
+            *tj = k * (th - q);
+            *dtj = k * (w - dq);
+        }
+        check_output("damped feedforward torque", &self.tau_d)?;
+        check_output("damped feedforward motor position", &self.theta_d)?;
+        check_output("damped feedforward motor velocity", &self.dtheta_d)?;
+        check_output("damped feedforward motor acceleration", &self.ddtheta_d)?;
+        check_output("damped feedforward joint torque", &self.tau_j)?;
+        check_output("damped feedforward joint torque rate", &self.dtau_j)?;
+        check_output("internal dynamics forcing y_d", &self.y)?;
+        check_output("internal dynamics forcing rate", &self.dy)?;
+        Ok(())
+    }
+}
+
+/// Feedforward plus motor and joint-torque PD on the trajectory errors (001 slides, "Linear
+/// control", second form):
+///
+/// ```text
+/// τ = τ_d + K_P,θ(θ_d − θ) + K_D,θ(θ̇_d − θ̇) + K_P,J(τ_J,d − τ_J) + K_D,J(τ̇_J,d − τ̇_J)
+/// ```
+///
+/// with τ_d, θ_d, θ̇_d, τ_J,d = K(θ_d − q_d), τ̇_J,d = K(θ̇_d − q̇_d) from a
+/// [`DampedFeedforward`] (any spring damping D ≥ 0) and τ_J = K(θ − q), τ̇_J = K(θ̇ − q̇) from
+/// the measured state with the law's K. Like its feedforward it is a dynamic law: call
+/// [`TorqueTracking::compute`] at the control instants; [`TorqueTracking::reset`] forgets.
+#[derive(Debug, Clone)]
+pub struct TorqueTracking {
+    ff: DampedFeedforward,
+    motor: PdGains,
+    torque: PdGains,
+    k: DVector<f64>,
+    tau: DVector<f64>,
+    tau_j: DVector<f64>,
+    dtau_j: DVector<f64>,
+}
+
+impl TorqueTracking {
+    /// Build the law: `motor` = (K_P,θ, K_D,θ), `torque` = (K_P,J, K_D,J).
+    ///
+    /// # Errors
+    /// [`CtrlError::DimensionMismatch`] for drives or gains not of size n.
+    pub fn new(
+        model: &Model,
+        drives: &ElasticDrives,
+        motor: &PdGains,
+        torque: &PdGains,
+    ) -> Result<Self> {
+        let n = model.nv();
+        motor.check(n)?;
+        torque.check(n)?;
+        let ff = DampedFeedforward::new(model, drives)?;
+        Ok(Self {
+            k: drives.stiffness().clone(),
+            ff,
+            motor: motor.clone(),
+            torque: torque.clone(),
+            tau: DVector::zeros(n),
+            tau_j: DVector::zeros(n),
+            dtau_j: DVector::zeros(n),
+        })
+    }
+
+    /// Number of joints.
+    pub fn nv(&self) -> usize {
+        self.tau.len()
+    }
+
+    /// Motor torque at time `t` for the measured state `s` and the reference sample `r` at
+    /// `t` (the feedforward integrates its internal dynamics to `t`). Allocation free.
+    ///
+    /// # Errors
+    /// [`CtrlError::DimensionMismatch`], [`CtrlError::NonFinite`] (inputs, or a non-finite
+    /// torque).
+    pub fn compute(
+        &mut self,
+        t: f64,
+        s: &ElasticState<'_>,
+        r: &Reference<'_>,
+    ) -> Result<&DVector<f64>> {
+        s.check(self.nv())?;
+        let out = self.ff.compute(t, r)?;
+        for (
+            out_tau,
+            (tj, dtj),
+            (tau_d, th_d, w_d, tj_d, dtj_d),
+            (q, th, dq, w),
+            (k, kp, kd, kpj, kdj),
+        ) in izip!(
+            self.tau.as_mut_slice().iter_mut(),
+            izip!(
+                self.tau_j.as_mut_slice().iter_mut(),
+                self.dtau_j.as_mut_slice().iter_mut()
+            ),
+            izip!(
+                out.tau.as_slice().iter(),
+                out.theta.as_slice().iter(),
+                out.dtheta.as_slice().iter(),
+                out.tau_j.as_slice().iter(),
+                out.dtau_j.as_slice().iter()
+            ),
+            izip!(s.q, s.theta, s.dq, s.dtheta),
+            izip!(
+                self.k.as_slice().iter(),
+                self.motor.kp().as_slice().iter(),
+                self.motor.kd().as_slice().iter(),
+                self.torque.kp().as_slice().iter(),
+                self.torque.kd().as_slice().iter()
+            ),
+        ) {
+            *tj = k * (th - q);
+            *dtj = k * (w - dq);
+            *out_tau = tau_d
+                + kp * (th_d - th)
+                + kd * (w_d - w)
+                + kpj * (tj_d - *tj)
+                + kdj * (dtj_d - *dtj);
+        }
+        check_output("torque", &self.tau)?;
+        Ok(&self.tau)
+    }
+
+    /// Forget the feedforward's anchor ([`DampedFeedforward::reset`]).
+    pub fn reset(&mut self) {
+        self.ff.reset();
+    }
+
+    /// The feedforward part.
+    pub fn feedforward(&self) -> &DampedFeedforward {
+        &self.ff
+    }
+
+    /// The feedforward part, mutably (e.g. [`DampedFeedforward::set_initial_motor_position`]).
+    pub fn feedforward_mut(&mut self) -> &mut DampedFeedforward {
+        &mut self.ff
+    }
+
+    /// τ_J,d = K(θ_d − q_d) of the last call.
+    pub fn desired_joint_torque(&self) -> &DVector<f64> {
+        self.ff.joint_torque()
+    }
+
+    /// τ̇_J,d of the last call.
+    pub fn desired_joint_torque_rate(&self) -> &DVector<f64> {
+        self.ff.joint_torque_rate()
+    }
+
+    getters! {
+        /// τ_J = K(θ − q) of the state of the last call (the law's K).
+        pub fn joint_torque -> DVector<f64> = tau_j;
+        /// τ̇_J = K(θ̇ − q̇) of the state of the last call.
+        pub fn joint_torque_rate -> DVector<f64> = dtau_j;
+    }
+}
