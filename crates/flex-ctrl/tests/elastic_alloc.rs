@@ -15,6 +15,7 @@ use flex_ctrl::{
     GravityCancellation, LinearTracking, MotorPd, PdConstantGravity, PdGains, PdOnlineGravity,
     PdQuasiStatic, Reference,
 };
+use flex_ctrl::{Command, DampedFeedforward, ElasticLaw, TorqueTracking};
 use flex_dyn::samples;
 
 thread_local! { static COUNT: Cell<usize> = const { Cell::new(0) }; }
@@ -102,4 +103,71 @@ fn every_compute_is_allocation_free() {
         }
     });
     assert_eq!(c, 0, "{c} allocations in the controllers' compute");
+}
+
+#[test]
+fn the_damped_feedforward_laws_are_allocation_free() {
+    let model = samples::panda_arm().unwrap();
+    let n = model.nv();
+    // Spring damping on all but one joint (both branches of the feedforward).
+    let d: Vec<f64> = (0..n).map(|j| if j == 3 { 0.0 } else { 5.0 }).collect();
+    let drives = ElasticDrives::uniform(n, 0.5, 5000.0, 0.1, 0.2)
+        .unwrap()
+        .with_spring_damping(&d)
+        .unwrap();
+    let gains = PdGains::uniform(n, 100.0, 10.0).unwrap();
+    let torque = PdGains::uniform(n, 1.0, 0.001).unwrap();
+    let qd = vec![0.2; n];
+    let v: Vec<f64> = (0..n).map(|i| 0.3 - 0.1 * i as f64).collect();
+    let th: Vec<f64> = qd.iter().map(|x| x + 0.001).collect();
+    let s = ElasticState {
+        q: &qd,
+        theta: &th,
+        dq: &v,
+        dtheta: &v,
+    };
+    let r = Reference {
+        q: &qd,
+        dq: &v,
+        ddq: &v,
+        d3q: &v,
+        d4q: &v,
+    };
+    let mut ff = DampedFeedforward::new(&model, &drives).unwrap();
+    let mut lt = LinearTracking::new(&model, &drives, &gains).unwrap();
+    let mut tt = TorqueTracking::new(&model, &drives, &gains, &torque).unwrap();
+    let mut lt_law = lt.clone();
+    let mut tt_law = tt.clone();
+    let mut tau = vec![0.0; n];
+    let mut t = 0.0;
+    let mut all = || {
+        // RK4 stage times: t, t + h/2 (twice), t + h; a backward jump; a reset.
+        for dt in [0.0, 5e-5, 0.0, 5e-5, -2e-5, 2e-5] {
+            t += dt;
+            ff.compute(t, &r).unwrap();
+            ff.initial_motor_state(t, &r).unwrap();
+            lt.compute_at(t, &s, &r).unwrap();
+            tt.compute(t, &s, &r).unwrap();
+            let cmd = Command::at(t).with_reference(r);
+            lt_law.compute_into(&s, &cmd, &mut tau).unwrap();
+            tt_law.compute_into(&s, &cmd, &mut tau).unwrap();
+        }
+        ff.set_initial_motor_position(&th).unwrap();
+        ff.reset();
+        ElasticLaw::reset(&mut tt_law);
+        // Error paths do not allocate either.
+        assert!(ff.compute(f64::NAN, &r).is_err());
+        assert!(lt.compute(&s, &r).is_err());
+        assert!(
+            tt.compute(t, &ElasticState { q: &qd[1..], ..s }, &r)
+                .is_err()
+        );
+    };
+    all();
+    let c = count(|| {
+        for _ in 0..3 {
+            all();
+        }
+    });
+    assert_eq!(c, 0, "{c} allocations in the damped-feedforward laws");
 }
