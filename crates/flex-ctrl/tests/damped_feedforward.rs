@@ -190,8 +190,8 @@ fn cubic_forcing_is_integrated_exactly_in_both_regimes_and_directions() {
         let case = CubicCase::new(stiff, c, 0.2, off);
         let (e_th, e_w) = cubic_errors(&case, &steps);
         println!("stiff, off-manifold {off}: theta {e_th:.2e}, dtheta {e_w:.2e}");
-        assert!(e_th < 2e-15, "{e_th:e}");
-        assert!(e_w < 2e-13, "{e_w:e}");
+        assert!(e_th < 1e-15, "{e_th:e}");
+        assert!(e_w < 1e-15, "{e_w:e}");
     }
     // Slow: a = 0.5 (K = 2, D = 4); a·h = 1 at h = 2 s.
     let slow = Slider {
@@ -209,10 +209,8 @@ fn cubic_forcing_is_integrated_exactly_in_both_regimes_and_directions() {
         let case = CubicCase::new(slow, [0.1, 0.3, -0.05, 0.01], -1.0, off);
         let (e_th, e_w) = cubic_errors(&case, &steps);
         println!("slow, off-manifold {off}: theta {e_th:.2e}, dtheta {e_w:.2e}");
-        // The backward jump of 2.5 s amplifies the anchor's rounding by e^{1.25} (the exact
-        // backward solution does): 4e-15 there, ≤ 3e-16 on every forward step.
-        assert!(e_th < 1e-14, "{e_th:e}");
-        assert!(e_w < 2e-14, "{e_w:e}");
+        assert!(e_th < 1e-15, "{e_th:e}");
+        assert!(e_w < 1e-15, "{e_w:e}");
     }
 }
 
@@ -264,13 +262,13 @@ fn sinusoidal_forcing_matches_the_closed_form() {
         for off in [0.0, 0.02] {
             let e = sine_error(stiff, 0.5, 0.1, h, steps, off);
             println!("stiff a·h = {}: {e:.2e}", stiff.a() * h);
-            assert!(e < 1e-14, "h = {h}: {e:e}");
+            assert!(e < 1e-15, "h = {h}: {e:e}");
         }
     }
     let stiffer = Slider { k: 5e4, ..stiff };
     let e = sine_error(stiffer, 3.0, 0.0, 2e-4, 10_000, 0.01);
     println!("stiffer a·h = {}: {e:.2e}", stiffer.a() * 2e-4);
-    assert!(e < 1e-14, "{e:e}");
+    assert!(e < 1e-15, "{e:e}");
     // Slow (a = 0.5), Taylor regime; backward too (negative h).
     let slow = Slider {
         m: 0.7,
@@ -283,8 +281,15 @@ fn sinusoidal_forcing_matches_the_closed_form() {
     for h in [1e-3, -1e-3] {
         let e = sine_error(slow, 1.0, 0.5, h, 3000, 0.2);
         println!("slow a·h = {}: {e:.2e}", slow.a() * h);
-        assert!(e < 1e-13, "h = {h}: {e:e}");
+        assert!(e < 5e-15, "h = {h}: {e:e}");
     }
+}
+
+/// max |a − b| ≤ tol·max(1, max|b|).
+fn close(a: &nalgebra::DVector<f64>, b: &nalgebra::DVector<f64>, tol: f64) {
+    let scale = b.amax().max(1.0);
+    let err = (a - b).amax();
+    assert!(err <= tol * scale, "{err:e} > {tol:e}·{scale:e}\n{a}\n{b}");
 }
 
 fn random_reference(rng: &mut SampleRng, n: usize) -> [Vec<f64>; 5] {
@@ -691,10 +696,15 @@ fn torque_tracking_on_the_nominal_state_is_the_feedforward() {
             dq: r.dq,
             dtheta: &w,
         };
-        let tau = tt.compute(t, &st, &r).unwrap();
-        assert_eq!(tau, &tau_d);
-        assert_eq!(tt.joint_torque(), tt.desired_joint_torque());
-        assert_eq!(tt.joint_torque_rate(), tt.desired_joint_torque_rate());
+        // Equal up to the rounding of θ_d = q_d + φ_d (τ_J,d = Kφ_d, τ_J = K(θ − q)).
+        let tau = tt.compute(t, &st, &r).unwrap().clone();
+        close(&tau, &tau_d, 1e-11);
+        close(tt.joint_torque(), tt.desired_joint_torque(), 1e-12);
+        close(
+            tt.joint_torque_rate(),
+            tt.desired_joint_torque_rate(),
+            1e-12,
+        );
     }
     // Off the nominal state: the formula of the slides, term by term.
     let x = random_reference(&mut rng, n);

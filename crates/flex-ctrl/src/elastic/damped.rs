@@ -29,24 +29,45 @@
 //!
 //! # The integrator
 //!
-//! [`DampedFeedforward`] keeps an anchor (t_a, θ_d(t_a), y_d(t_a), ẏ_d(t_a)). A call at t
-//! represents the forcing over [t_a, t] by the cubic Hermite interpolant p(s) of (y_d, ẏ_d)
-//! at both ends and takes the *exact* solution of D θ̇ + K θ = p(s) from θ_d(t_a), per damped
-//! joint, with a = K/D and h = t − t_a:
+//! The same equation written for the joint deflection φ_d = θ_d − q_d is the link equation
+//! itself, D φ̇_d + K φ_d = z_d(t) with z_d := y_d − D q̇_d − K q_d = τ_rnea + F_q q̇_d (the
+//! torque the links need), and its solution splits as
+//! φ_d = K⁻¹(z_d − (D/K)ż_d) + δ, the first-order slow manifold plus a deviation δ, so that
 //!
-//! - for |a·h| ≥ 1, the polynomial particular solution
-//!   θ_p = K⁻¹[p − (D/K)p′ + (D/K)²p″ − (D/K)³p‴] plus the decayed homogeneous part:
-//!   θ(h) = θ_p(h) + e^{−ah}(θ(0) − θ_p(0));
-//! - for |a·h| < 1, the Taylor series of that exact solution about s = 0,
-//!   θ⁽ᵏ⁺¹⁾(0) = (p⁽ᵏ⁾(0) − Kθ⁽ᵏ⁾(0))/D, summed until a term is below 1e-17 of the sum (at
-//!   most 30 terms; |a·h| < 1 makes them fall like (ah)ᵏ/k!), which avoids the cancellation
-//!   of the first form for short steps.
+//! ```text
+//! θ_d = q_d + K⁻¹(z_d − (D/K)ż_d) + δ,   θ̇_d = q̇_d + K⁻¹ż_d − aδ,   θ̈_d = q̈_d + a²δ,
+//! a = K/D,   τ_J,d = Kφ_d,   τ̇_J,d = ż_d − Kaδ.
+//! ```
 //!
-//! The only approximation is the forcing's interpolation (error ≤ h⁴·max|y_d⁽⁴⁾|/384): a
-//! step is exact for a forcing that is a cubic in t, and for the short gaps of a control
-//! loop (h = 50 µs … 1 ms) accurate to rounding for smooth references. Forward in time the
-//! step is unconditionally stable (|e^{−ah}| ≤ 1 for any h ≥ 0). Backward (h < 0) it is the
-//! exact backward solution, which amplifies deviations from the slow manifold by e^{a|h|} —
+//! [`DampedFeedforward`] keeps an anchor (t_a, δ(t_a), z_d(t_a), ż_d(t_a)) per joint. A call
+//! at t represents the forcing over [t_a, t] by the cubic Hermite interpolant p(s) of
+//! (z_d, ż_d) at both ends and takes the *exact* solution of D φ̇ + K φ = p(s), h = t − t_a —
+//! the polynomial particular solution φ_p = K⁻¹[p − (D/K)p′ + (D/K)²p″ − (D/K)³p‴] plus the
+//! decayed homogeneous part e^{−ah}(φ(0) − φ_p(0)) — in its deviation form
+//!
+//! ```text
+//! δ(h) = e^{−x}δ(0) + K⁻¹[G₀(x)·(z_t − z_a − h·ż_a) + (D/K)·G₁(x)·(ż_t − ż_a)],   x = a·h,
+//! E₁ = (1 − e^{−x})/x,  E₂ = (x − 1 + e^{−x})/x²,
+//! G₀ = 6(E₁ − 2E₂)/x,  G₁ = 6E₂ − 2E₁                     (→ −1 and 1 as x → 0)
+//! ```
+//!
+//! (for |x| → ∞ it tends to φ_p(h) − K⁻¹(z_t − (D/K)ż_t); for x → 0 to δ(0) minus the change
+//! of the slow manifold). The functions are taken in closed form (`exp_m1`) for |x| ≥ 1 and as
+//! their Taylor series (terms (−x)ᵏ/(k+1)!, (−x)ᵏ/(k+2)!, 6(k+1)(−x)ᵏ/(k+3)!, summed until a
+//! term is below 1e-17 of the sum, at most 30) for |x| < 1, where the closed form would
+//! cancel. Nothing is divided by h, and z_d, ż_d enter only through the small differences
+//! z_t − z_a − hż_a = O(h²) and ż_t − ż_a = O(h): δ is stored to the precision of δ (≪ that of θ_d), so θ̇_d and θ̈_d
+//! carry no cancellation error. (Integrating θ_d itself and forming θ̈_d = (w_d − Kθ̇_d)/D
+//! turns the rounding of θ_d at every re-anchoring into a motor-velocity kick of
+//! a·ulp(θ_d)/2; open loop on an arm that is unstable along the reference these kicks grew
+//! to 8e-8 rad in 3 s on the Panda arm, against 4e-11 rad without spring damping.)
+//!
+//! The only approximation is the forcing's interpolation (error ≤ h⁴·max|z_d⁽⁴⁾|/384, of the
+//! link torque z_d only: the K q_d part of y_d is exact): a step is exact for a z_d that is a
+//! cubic in t, and for the short gaps of a control loop (h = 50 µs … 1 ms) accurate to
+//! rounding for smooth references. Forward in time the step is unconditionally stable
+//! (0 < e^{−x} ≤ 1 and |G₀|, |G₁| ≤ 1 for any h ≥ 0). Backward (h < 0) it is the exact
+//! backward solution, which amplifies the deviation from the slow manifold by e^{a|h|} —
 //! harmless for the short backward jumps of a simulator, not for long ones.
 //!
 //! # Calling convention
@@ -58,7 +79,7 @@
 //! construction or [`DampedFeedforward::reset`] starts the internal dynamics at
 //! θ_d(t₀) = the value given with [`DampedFeedforward::set_initial_motor_position`], or by
 //! default at θ_d(t₀) = K⁻¹(y_d(t₀) − D·ẏ_d(t₀)/K), the slow manifold to first order (the
-//! rest state θ̇_d = 0 for a reference that starts at rest).
+//! rest state θ̇_d = 0 for a reference that starts at rest; δ(t₀) = −(D/K)²q̈_d(t₀)).
 //! [`DampedFeedforward::initial_motor_state`] gives (θ_d(t₀), θ̇_d(t₀)) without changing the
 //! law, so that a simulation can start the plant on the nominal trajectory.
 
@@ -77,52 +98,55 @@ use crate::error::{CtrlError, Result};
 
 /// A Taylor term below this fraction of the sum ends the series (module docs).
 const TAYLOR_TOLERANCE: f64 = 1e-17;
-/// At most this many Taylor terms (|a·h| < 1: the 30th is below 1/30! ≈ 4e-33 of the first).
+/// At most this many Taylor terms (|x| < 1: the 30th is below 1/30! ≈ 4e-33).
 const TAYLOR_MAX_TERMS: usize = 30;
 
-/// θ(t_a + h) of one joint's internal dynamics D θ̇ + K θ = p(s) (module docs, "The
-/// integrator"), from θ(t_a) = `theta0`, with p the cubic Hermite interpolant of
-/// (y, ẏ) = `start` at s = 0 and `end` at s = h. Exact for that p; `h` of either sign.
-fn internal_step(k: f64, d: f64, theta0: f64, h: f64, start: (f64, f64), end: (f64, f64)) -> f64 {
-    if h == 0.0 {
-        return theta0;
+/// (e^{−x}, 1 − e^{−x}, G₀(x), G₁(x)) of the module docs, from E₁ = (1 − e^{−x})/x and
+/// E₂ = (x − 1 + e^{−x})/x²: G₀ = 6(E₁ − 2E₂)/x, G₁ = 6E₂ − 2E₁ — closed form for |x| ≥ 1,
+/// Taylor series for |x| < 1 (no cancellation in either).
+fn decay_functions(x: f64) -> [f64; 4] {
+    let decay = (-x).exp();
+    if x.abs() >= 1.0 {
+        let e = -(-x).exp_m1();
+        let x2 = x * x;
+        let (e1, e2) = (e / x, (x - e) / x2);
+        let g0 = 6.0 * (e * (x + 2.0) - 2.0 * x) / (x2 * x);
+        return [decay, e, g0, 6.0 * e2 - 2.0 * e1];
     }
-    let ((y0, w0), (y1, w1)) = (start, end);
-    let x = k / d * h;
-    let dy = y1 - y0;
-    if x.abs() < 1.0 {
-        // p(s) = Σ f_j (s/h)^j: f_j = p⁽ʲ⁾(0)hʲ/j!, the Hermite coefficients times hʲ
-        // (no division by h, so a tiny step is as accurate as any other).
-        let forcing = [
-            y0,
-            w0 * h,
-            3.0 * dy - (2.0 * w0 + w1) * h,
-            (w0 + w1) * h - 2.0 * dy,
-        ];
-        // T_j = θ⁽ʲ⁾(0)hʲ/j!: T_{j+1} = (h f_j / D − a h T_j)/(j + 1).
-        let mut term = theta0;
-        let mut sum = 0.0;
-        for j in 0..TAYLOR_MAX_TERMS {
-            let f = forcing.get(j).copied().unwrap_or(0.0);
-            term = (h * f / d - x * term) / (j + 1) as f64;
-            sum += term;
-            if j >= forcing.len() - 1 && term.abs() <= TAYLOR_TOLERANCE * (theta0 + sum).abs() {
-                break;
-            }
+    // E₁ = Σ (−x)ᵏ/(k+1)!, E₂ = Σ (−x)ᵏ/(k+2)!, G₀ = −Σ 6(k+1)(−x)ᵏ/(k+3)!, k ≥ 0.
+    let (mut e1, mut e2, mut g0) = (1.0, 0.5, -1.0);
+    let mut power = 1.0; // (−x)ᵏ/(k+1)!
+    for k in 1..TAYLOR_MAX_TERMS {
+        let k = k as f64;
+        power *= -x / (k + 1.0);
+        let t2 = power / (k + 2.0);
+        e1 += power;
+        e2 += t2;
+        g0 -= 6.0 * (k + 1.0) * t2 / (k + 3.0);
+        if power.abs() <= TAYLOR_TOLERANCE * e1.abs() {
+            break;
         }
-        theta0 + sum
+    }
+    [decay, x * e1, g0, 6.0 * e2 - 2.0 * e1]
+}
+
+/// δ(t_a + h) of one joint (module docs, "The integrator"): the exact deviation from the
+/// first-order slow manifold of D φ̇ + K φ = p(s), p the cubic Hermite interpolant of
+/// (z, ż) = `start` at s = 0 and `end` at s = h, from δ(t_a) = `delta0`; `a` = K/D, `h` of
+/// either sign.
+fn deviation_step(a: f64, k: f64, delta0: f64, h: f64, start: (f64, f64), end: (f64, f64)) -> f64 {
+    if h == 0.0 {
+        return delta0;
+    }
+    let ((z0, w0), (z1, w1)) = (start, end);
+    let x = a * h;
+    let [decay, lost, g0, g1] = decay_functions(x);
+    let forced = (g0 * ((z1 - z0) - h * w0) + g1 * (w1 - w0) / a) / k;
+    if x.abs() < 1.0 {
+        // δ(0) plus a small increment: its rounding is relative to the increment.
+        delta0 + (forced - lost * delta0)
     } else {
-        let inv_h = 1.0 / h;
-        let slope = dy * inv_h;
-        // p″(0), p‴ (constant) and p″(h) of the Hermite cubic.
-        let p2_start = 2.0 * (3.0 * slope - 2.0 * w0 - w1) * inv_h;
-        let p3 = 6.0 * (w0 + w1 - 2.0 * slope) * inv_h * inv_h;
-        let p2_end = p2_start + p3 * h;
-        let tau = d / k;
-        let (tau2, tau3) = (tau * tau, tau * tau * tau);
-        let particular_start = (y0 - tau * w0 + tau2 * p2_start - tau3 * p3) / k;
-        let particular_end = (y1 - tau * w1 + tau2 * p2_end - tau3 * p3) / k;
-        particular_end + (-x).exp() * (theta0 - particular_start)
+        decay * delta0 + forced
     }
 }
 
@@ -142,15 +166,16 @@ pub struct DampedFeedforward {
     algebraic: bool,
     /// t_a of the anchor; `None` after construction or `reset`.
     anchor: Option<f64>,
-    anchor_theta: DVector<f64>,
-    anchor_y: DVector<f64>,
-    anchor_dy: DVector<f64>,
+    anchor_delta: DVector<f64>,
+    anchor_z: DVector<f64>,
+    anchor_dz: DVector<f64>,
     /// θ_d(t₀) of the first call, if `has_initial` (the user gave one).
     initial: DVector<f64>,
     has_initial: bool,
-    /// y_d and ẏ_d of the last evaluation.
-    y: DVector<f64>,
-    dy: DVector<f64>,
+    /// δ, z_d and ż_d of the last evaluation (module docs).
+    delta: DVector<f64>,
+    z: DVector<f64>,
+    dz: DVector<f64>,
     tau_d: DVector<f64>,
     theta_d: DVector<f64>,
     dtheta_d: DVector<f64>,
@@ -191,13 +216,14 @@ impl DampedFeedforward {
             robot,
             data: Data::new(model),
             anchor: None,
-            anchor_theta: z(),
-            anchor_y: z(),
-            anchor_dy: z(),
+            anchor_delta: z(),
+            anchor_z: z(),
+            anchor_dz: z(),
             initial: z(),
             has_initial: false,
-            y: z(),
-            dy: z(),
+            delta: z(),
+            z: z(),
+            dz: z(),
             tau_d: z(),
             theta_d: z(),
             dtheta_d: z(),
@@ -234,17 +260,18 @@ impl DampedFeedforward {
     pub fn compute(&mut self, t: f64, r: &Reference<'_>) -> Result<DampedFeedforwardOutput<'_>> {
         self.evaluate(t, r)?;
         self.anchor = Some(t);
-        self.anchor_theta.copy_from(&self.theta_d);
-        self.anchor_y.copy_from(&self.y);
-        self.anchor_dy.copy_from(&self.dy);
+        self.anchor_delta.copy_from(&self.delta);
+        self.anchor_z.copy_from(&self.z);
+        self.anchor_dz.copy_from(&self.dz);
         Ok(self.output())
     }
 
     /// (θ_d(t₀), θ̇_d(t₀)): what [`DampedFeedforward::compute`] at (`t0`, `r`) would return,
-    /// without changing the law — after construction or [`DampedFeedforward::reset`] the start
-    /// of the internal dynamics (module docs), otherwise the state integrated from the anchor.
-    /// Start a simulated plant at (q_d(t₀), θ_d(t₀), q̇_d(t₀), θ̇_d(t₀)) to put it on the
-    /// nominal trajectory. Overwrites the outputs of the last call.
+    /// without changing the law's memory — after construction or
+    /// [`DampedFeedforward::reset`] the start of the internal dynamics (module docs),
+    /// otherwise the state integrated from the anchor. Start a simulated plant at
+    /// (q_d(t₀), θ_d(t₀), q̇_d(t₀), θ̇_d(t₀)) to put it on the nominal trajectory. Overwrites
+    /// the outputs of the last call.
     ///
     /// # Errors
     /// As [`DampedFeedforward::compute`].
@@ -313,7 +340,7 @@ impl DampedFeedforward {
         }
     }
 
-    /// The outputs at (`t`, `r`) and y_d, ẏ_d into the buffers; the anchor is not touched.
+    /// The outputs at (`t`, `r`) and δ, z_d, ż_d into the buffers; the anchor is not touched.
     fn evaluate(&mut self, t: f64, r: &Reference<'_>) -> Result<()> {
         if !t.is_finite() {
             return Err(CtrlError::NonFinite { what: "time t" });
@@ -337,22 +364,25 @@ impl DampedFeedforward {
         let gap = self.anchor.map(|ta| t - ta);
         let has_initial = self.has_initial;
         for (
-            (out_tau, out_th, out_w, out_a),
-            (out_y, out_dy),
+            (out_tau, out_th, out_w, out_a, out_tj, out_dtj),
+            (out_delta, out_z, out_dz),
             (b, k, d_q, d_th, ds),
             (q, dq, ddq, d3q),
             (tau, dtau, ddtau),
-            (th_a, y_a, dy_a, th_0),
+            (delta_a, z_a, dz_a, th_0),
         ) in izip!(
             izip!(
                 self.tau_d.as_mut_slice().iter_mut(),
                 self.theta_d.as_mut_slice().iter_mut(),
                 self.dtheta_d.as_mut_slice().iter_mut(),
-                self.ddtheta_d.as_mut_slice().iter_mut()
+                self.ddtheta_d.as_mut_slice().iter_mut(),
+                self.tau_j.as_mut_slice().iter_mut(),
+                self.dtau_j.as_mut_slice().iter_mut()
             ),
             izip!(
-                self.y.as_mut_slice().iter_mut(),
-                self.dy.as_mut_slice().iter_mut()
+                self.delta.as_mut_slice().iter_mut(),
+                self.z.as_mut_slice().iter_mut(),
+                self.dz.as_mut_slice().iter_mut()
             ),
             izip!(
                 dr.motor_inertia().as_slice().iter(),
@@ -368,47 +398,45 @@ impl DampedFeedforward {
                 d.ddtau.as_slice().iter()
             ),
             izip!(
-                self.anchor_theta.as_slice().iter(),
-                self.anchor_y.as_slice().iter(),
-                self.anchor_dy.as_slice().iter(),
+                self.anchor_delta.as_slice().iter(),
+                self.anchor_z.as_slice().iter(),
+                self.anchor_dz.as_slice().iter(),
                 self.initial.as_slice().iter()
             ),
         ) {
-            // The link equation along q_d: D θ̇_d + K θ_d = y_d, its derivative = ẏ_d.
-            let y = tau + (ds + d_q) * dq + k * q;
-            let dy = dtau + (ds + d_q) * ddq + k * dq;
-            (*out_y, *out_dy) = (y, dy);
+            // The link torque along q_d: D φ̇_d + K φ_d = z_d, φ_d = θ_d − q_d.
+            let z = tau + d_q * dq;
+            let dz = dtau + d_q * ddq;
+            (*out_z, *out_dz) = (z, dz);
             if *ds == 0.0 {
                 // Algebraic (Feedforward, term for term).
-                *out_th = q + (tau + d_q * dq) / k;
+                *out_th = q + z / k;
                 *out_w = dq + (dtau + d_q * ddq) / k;
                 *out_tau = tau + d_q * dq + d_th * *out_w + b * ddq + b / k * (ddtau + d_q * d3q);
                 *out_a = ddq + (ddtau + d_q * d3q) / k;
-            } else {
-                let th = match gap {
-                    Some(h) => internal_step(*k, *ds, *th_a, h, (*y_a, *dy_a), (y, dy)),
-                    None if has_initial => *th_0,
-                    None => (y - ds / k * dy) / k,
-                };
-                let w = (y - k * th) / ds;
-                let a = (dy - k * w) / ds;
-                *out_th = th;
-                *out_w = w;
-                *out_a = a;
-                *out_tau = tau + d_q * dq + b * a + d_th * w;
+                *out_tj = k * (*out_th - q);
+                *out_dtj = k * (*out_w - dq);
+                *out_delta = 0.0;
+                continue;
             }
-        }
-        for (tj, dtj, (k, q, dq), (th, w)) in izip!(
-            self.tau_j.as_mut_slice().iter_mut(),
-            self.dtau_j.as_mut_slice().iter_mut(),
-            izip!(dr.stiffness().as_slice().iter(), r.q, r.dq),
-            izip!(
-                self.theta_d.as_slice().iter(),
-                self.dtheta_d.as_slice().iter()
-            )
-        ) {
-            *tj = k * (th - q);
-            *dtj = k * (w - dq);
+            let a = k / ds;
+            let manifold = (z - dz / a) / k;
+            let delta = match gap {
+                Some(h) => deviation_step(a, *k, *delta_a, h, (*z_a, *dz_a), (z, dz)),
+                None if has_initial => (th_0 - q) - manifold,
+                // θ_d(t₀) = K⁻¹(y_d − (D/K)ẏ_d) (module docs).
+                None => -ddq / (a * a),
+            };
+            *out_delta = delta;
+            let phi = manifold + delta;
+            let dphi = dz / k - a * delta;
+            let a_delta = a * a * delta;
+            *out_th = q + phi;
+            *out_w = dq + dphi;
+            *out_a = ddq + a_delta;
+            *out_tj = k * phi;
+            *out_dtj = dz - k * a * delta;
+            *out_tau = tau + d_q * dq + b * *out_a + d_th * *out_w;
         }
         check_output("damped feedforward torque", &self.tau_d)?;
         check_output("damped feedforward motor position", &self.theta_d)?;
@@ -416,8 +444,7 @@ impl DampedFeedforward {
         check_output("damped feedforward motor acceleration", &self.ddtheta_d)?;
         check_output("damped feedforward joint torque", &self.tau_j)?;
         check_output("damped feedforward joint torque rate", &self.dtau_j)?;
-        check_output("internal dynamics forcing y_d", &self.y)?;
-        check_output("internal dynamics forcing rate", &self.dy)?;
+        check_output("internal dynamics deviation", &self.delta)?;
         Ok(())
     }
 }
