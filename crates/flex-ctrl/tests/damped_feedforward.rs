@@ -607,17 +607,17 @@ fn bad_inputs_are_errors_and_leave_the_anchor() {
             Err(CtrlError::DimensionMismatch { .. })
         ));
     }
-    // A long backward jump amplifies the off-manifold part by e^{a|h|} (a = 400 here): the
-    // result is not finite, so it is an error, not an output.
+    // A backward jump amplifies the off-manifold part by e^{a|h|} (a = 400 and 667 here):
+    // beyond 36 time constants it is an error, not an output; shorter ones are fine.
     ff.set_initial_motor_position(&[2.0, -2.0]).unwrap();
     let mut far = ff.clone();
     far.reset();
     far.compute(0.0, &rview(&ok)).unwrap();
-    assert!(matches!(
-        far.compute(-10.0, &rview(&ok)),
-        Err(CtrlError::NonFinite { .. })
-    ));
+    let e = far.compute(-0.1, &rview(&ok)).unwrap_err();
+    assert!(matches!(e, CtrlError::InvalidParameter { .. }), "{e}");
+    assert!(e.to_string().contains("reset()"), "{e}");
     assert_eq!(far.anchor_time(), Some(0.0));
+    assert!(far.compute(-0.05, &rview(&ok)).is_ok());
     // None of the failed calls moved the anchor.
     assert_eq!(ff.anchor_time(), Some(0.0));
     let a = ff.compute(1e-3, &rview(&ok)).unwrap().theta.clone();

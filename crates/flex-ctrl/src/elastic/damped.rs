@@ -68,7 +68,9 @@
 //! rounding for smooth references. Forward in time the step is unconditionally stable
 //! (0 < e^{−x} ≤ 1 and |G₀|, |G₁| ≤ 1 for any h ≥ 0). Backward (h < 0) it is the exact
 //! backward solution, which amplifies the deviation from the slow manifold by e^{a|h|} —
-//! harmless for the short backward jumps of a simulator, not for long ones.
+//! harmless for the short backward jumps of a simulator; a jump back by more than 36 time
+//! constants D/K (amplification > e³⁶ ≈ 4e15, where rounding would dominate) is refused with
+//! an error (call `reset` before going back in time).
 //!
 //! # Calling convention
 //!
@@ -83,6 +85,8 @@
 //! [`DampedFeedforward::initial_motor_state`] gives (θ_d(t₀), θ̇_d(t₀)) without changing the
 //! law, so that a simulation can start the plant on the nominal trajectory.
 
+use alloc::format;
+
 #[cfg(not(feature = "std"))]
 use num_traits::Float;
 
@@ -95,6 +99,10 @@ use crate::elastic::gains::PdGains;
 use crate::elastic::state::{ElasticRobot, ElasticState};
 use crate::elastic::tracking::Reference;
 use crate::error::{CtrlError, Result};
+
+/// The longest backward jump, in time constants D/K of the internal dynamics: e^{36} ≈ 4e15,
+/// beyond which the rounding of the slow-manifold deviation would dominate (module docs).
+const MAX_BACKWARD_TIME_CONSTANTS: f64 = 36.0;
 
 /// A Taylor term below this fraction of the sum ends the series (module docs).
 const TAYLOR_TOLERANCE: f64 = 1e-17;
@@ -255,7 +263,8 @@ impl DampedFeedforward {
     ///
     /// # Errors
     /// [`CtrlError::NonFinite`] for a non-finite `t` or reference, or if an output would not
-    /// be finite (e.g. a long backward jump); [`CtrlError::DimensionMismatch`]. On error the
+    /// be finite; [`CtrlError::InvalidParameter`] for a jump back in time by more than 36
+    /// time constants D/K (module docs); [`CtrlError::DimensionMismatch`]. On error the
     /// anchor is unchanged.
     pub fn compute(&mut self, t: f64, r: &Reference<'_>) -> Result<DampedFeedforwardOutput<'_>> {
         self.evaluate(t, r)?;
@@ -422,6 +431,15 @@ impl DampedFeedforward {
             let a = k / ds;
             let manifold = (z - dz / a) / k;
             let delta = match gap {
+                Some(h) if a * h < -MAX_BACKWARD_TIME_CONSTANTS => {
+                    return Err(CtrlError::InvalidParameter {
+                        what: format!("time t = {t} (the last call was at {})", t - h),
+                        value: a * h,
+                        reason: "a backward jump of more than 36 time constants D/K of the \
+                                 internal dynamics (it would amplify rounding by more than \
+                                 e^36): reset() before going back in time",
+                    });
+                }
                 Some(h) => deviation_step(a, *k, *delta_a, h, (*z_a, *dz_a), (z, dz)),
                 None if has_initial => (th_0 - q) - manifold,
                 // θ_d(t₀) = K⁻¹(y_d − (D/K)ẏ_d) (module docs).
