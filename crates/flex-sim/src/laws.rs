@@ -120,6 +120,10 @@ impl<L: ElasticLaw> LawController<L> {
 }
 
 impl<L: ElasticLaw> Controller for LawController<L> {
+    fn reset(&mut self) {
+        self.law.reset();
+    }
+
     fn input_dim(&self) -> usize {
         self.n
     }
@@ -169,6 +173,10 @@ impl<L: AntagonisticLaw> AntagonisticLawController<L> {
 }
 
 impl<L: AntagonisticLaw> Controller for AntagonisticLawController<L> {
+    fn reset(&mut self) {
+        self.law.reset();
+    }
+
     fn input_dim(&self) -> usize {
         self.motors * self.n
     }
@@ -219,6 +227,10 @@ impl<L: VariableStiffnessLaw> VsLawController<L> {
 }
 
 impl<L: VariableStiffnessLaw> Controller for VsLawController<L> {
+    fn reset(&mut self) {
+        self.law.reset();
+    }
+
     fn input_dim(&self) -> usize {
         2 * self.n
     }

@@ -332,3 +332,37 @@ fn torque_tracking_against_linear_tracking_with_a_5_percent_stiffness_error() {
     assert!(e_tt > 2.0 * e_lt, "{e_tt:e} vs {e_lt:e}");
     assert!(e_lt > 1e-5, "the stiffness error is visible: {e_lt:e}");
 }
+
+/// `Sim::reset` resets the law: a dynamic law restarts its internal dynamics, so a rerun from
+/// t = 0 is the first run bit for bit (without it the feedforward would integrate backward
+/// from the end of the first run).
+#[test]
+fn sim_reset_restarts_the_internal_dynamics() {
+    let model = samples::planar_two_link();
+    let drives = two_link_drives();
+    let rest = RestToRest::new(&[0.3, -0.5], &[1.2, 0.6], 0.5).unwrap();
+    let mut ff = DampedFeedforward::new(&model, &drives).unwrap();
+    let x0 = nominal_start(&mut ff, &rest);
+    let gains = PdGains::uniform(2, 200.0, 10.0).unwrap();
+    let torque = PdGains::uniform(2, 1.0, 1e-3).unwrap();
+    for law in [
+        Box::new(LinearTracking::new(&model, &drives, &gains).unwrap())
+            as Box<dyn flex_ctrl::ElasticLaw + Send>,
+        Box::new(TorqueTracking::new(&model, &drives, &gains, &torque).unwrap()),
+    ] {
+        let ctrl = LawController::new(law)
+            .with_reference(rest.clone())
+            .unwrap();
+        let plant = ElasticPlant::new(&model, &drives).unwrap();
+        let mut sim = Sim::new(plant, ctrl, &x0, DT, ControlMode::Continuous).unwrap();
+        let run = |sim: &mut Sim<ElasticPlant, _>| {
+            for _ in 0..3000 {
+                sim.step().unwrap();
+            }
+            sim.state().to_vec()
+        };
+        let first = run(&mut sim);
+        sim.reset(0.0, &x0).unwrap();
+        assert_eq!(run(&mut sim), first);
+    }
+}

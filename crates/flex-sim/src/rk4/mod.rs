@@ -49,6 +49,10 @@ pub trait Controller {
     /// Writes u = k(t, x) into `u` (zeroed before the call). Must not allocate. A
     /// [`flex_ctrl::CtrlError`] converts into [`SimError::Ctrl`](crate::SimError::Ctrl) with `?`.
     fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()>;
+    /// Forgets what the controller carries from call to call (the internal dynamics of a
+    /// dynamic feedforward, Newton warm starts, …); [`Sim::reset`] calls it. A no-op by
+    /// default.
+    fn reset(&mut self) {}
 }
 
 /// A reference signal logged on [`Channel::Reference`](crate::sink::Channel::Reference) (e.g. q_d(t) with its derivatives, or
@@ -88,6 +92,9 @@ macro_rules! forward {
             }
             fn compute(&mut self, t: f64, x: &[f64], u: &mut [f64]) -> Result<()> {
                 (**self).compute(t, x, u)
+            }
+            fn reset(&mut self) {
+                (**self).reset();
             }
         }
 

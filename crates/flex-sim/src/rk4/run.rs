@@ -203,12 +203,14 @@ impl<P: Plant, C: Controller> Sim<P, C> {
         self
     }
 
-    /// Restarts at time `t0` in state `x`.
+    /// Restarts at time `t0` in state `x`, and resets the controller ([`Controller::reset`]:
+    /// a dynamic law starts its internal dynamics again).
     pub fn reset(&mut self, t0: f64, x: &[f64]) -> Result<()> {
         check_len("state", self.x.len(), x.len())?;
         check_finite("state", t0, x)?;
         self.x.copy_from_slice(x);
         self.rk4.reset(t0);
+        self.controller.reset();
         Ok(())
     }
 

@@ -1,7 +1,7 @@
 //! The laws of a setup by their snake_case kind, and the initial state.
 
 use flex_ctrl::{
-    CancellingPd, ElasticDrives, ElasticLaw, FeedbackLinearization, Feedforward, FlGains,
+    CancellingPd, DampedFeedforward, ElasticDrives, ElasticLaw, FeedbackLinearization, FlGains,
     GravityCancellation, LinearTracking, MotorPd, PdConstantGravity, PdGains, PdOnlineGravity,
     PdQuasiStatic, ReferenceSample,
 };
@@ -179,10 +179,12 @@ pub(super) fn initial_state(
                 "\"reference\" needs a reference and elastic drives (it uses the feedforward)",
             ));
         };
-        let mut ff = at("initial", Feedforward::new(plant_model, drives))?;
-        let out = at("initial", ff.compute(&r0.view()))?;
-        th0 = Some(out.theta.as_slice().to_vec());
-        dth0 = out.dtheta.as_slice().to_vec();
+        // The nominal motor state (with spring damping, the start of the internal dynamics;
+        // without, the algebraic feedforward's, bit for bit).
+        let mut ff = at("initial", DampedFeedforward::new(plant_model, drives))?;
+        let (th, w) = at("initial", ff.initial_motor_state(0.0, &r0.view()))?;
+        th0 = Some(th.as_slice().to_vec());
+        dth0 = w.as_slice().to_vec();
         dq0 = r0.derivative(1).to_vec();
     }
     let th = match (theta, th0) {
