@@ -19,6 +19,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyModule};
 
 use crate::controllers::PyElasticDrives;
+use crate::controllers::damped::PyTorqueTracking;
 use crate::controllers::elastic::{
     PyCancellingPd, PyFeedbackLinearization, PyGravityCancellation, PyLinearTracking, PyMotorPd,
     PyPdConstantGravity, PyPdOnlineGravity, PyPdQuasiStatic,
@@ -51,7 +52,8 @@ fn rust_law(obj: &Bound<'_, PyAny>) -> Option<Box<dyn ElasticLaw + Send>> {
         PyPdQuasiStatic,
         PyFeedbackLinearization,
         PyLinearTracking,
-        PyNonlinearCancellation
+        PyNonlinearCancellation,
+        PyTorqueTracking
     );
     None
 }
@@ -240,7 +242,8 @@ impl PySimulation {
                 return Err(PyTypeError::new_err(
                     "controller: expected a flexjoint elastic-joint controller (GravityCancellation, \
                      CancellingPd, MotorPd, PdConstantGravity, PdOnlineGravity, PdQuasiStatic, \
-                     FeedbackLinearization, LinearTracking, NonlinearCancellation) or a callable \
+                     FeedbackLinearization, LinearTracking, NonlinearCancellation, TorqueTracking) \
+                     or a callable \
                      (t, q, theta, dq, dtheta) -> tau",
                 ));
             }

@@ -41,6 +41,8 @@ __all__ = [
     "FeedbackLinearization",
     "Feedforward",
     "LinearTracking",
+    "DampedFeedforward",
+    "TorqueTracking",
     "NonlinearCancellation",
     "VsaCancellation",
     "AntagonisticConstantCancellation",
@@ -929,13 +931,120 @@ class LinearTracking:
         ddq_d: npt.ArrayLike | None = None,
         d3q_d: npt.ArrayLike | None = None,
         d4q_d: npt.ArrayLike | None = None,
+        *,
+        t: float | None = None,
     ) -> _Vector:
         """The motor torque for the reference sample.
 
         Either ``q_d = ref.sample(t)`` of shape (5, nv) alone (rows q_d ... q_d^(4)), or the
         five arrays ``q_d, dq_d, ddq_d, d3q_d, d4q_d`` of shape (nv,); any other combination
-        raises ``ValueError`` naming the missing argument.
+        raises ``ValueError`` naming the missing argument. ``t``: the time of the control
+        instant, needed with spring damping D != 0 (the feedforward is then a
+        ``DampedFeedforward`` integrating its internal dynamics; without ``t`` such drives
+        raise ``ValueError``).
         """
+    def reset(self) -> None:
+        """Forget the feedforward's anchor (the internal dynamics start again)."""
+
+@final
+class DampedFeedforward:
+    """The nominal motor trajectory along q_d(t) with spring damping D >= 0 (001 slides,
+    "Presence of dissipative terms"): theta_d is the state of the internal dynamics
+    D dtheta_d + K theta_d = y_d(t), integrated exactly from call to call. A dynamic law:
+    call ``compute`` at the control instants with their time; ``reset()`` forgets. With
+    D = 0 it equals ``Feedforward``."""
+
+    def __new__(cls, model: Model, drives: ElasticDrives) -> DampedFeedforward: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        t: float,
+        q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike | None = None,
+        ddq_d: npt.ArrayLike | None = None,
+        d3q_d: npt.ArrayLike | None = None,
+        d4q_d: npt.ArrayLike | None = None,
+    ) -> tuple[_Vector, _Vector, _Vector, _Vector, _Vector, _Vector]:
+        """``(tau_d, theta_d, dtheta_d, ddtheta_d, tau_j_d, dtau_j_d)`` at time ``t`` for the
+        reference sample at ``t`` (``q_d = ref.sample(t)`` alone, or the five (nv,) arrays);
+        tau_j_d = K (theta_d - q_d)."""
+    def initial_motor_state(
+        self,
+        t0: float,
+        q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike | None = None,
+        ddq_d: npt.ArrayLike | None = None,
+        d3q_d: npt.ArrayLike | None = None,
+        d4q_d: npt.ArrayLike | None = None,
+    ) -> tuple[_Vector, _Vector]:
+        """``(theta_d(t0), dtheta_d(t0))``: what ``compute(t0, ...)`` would return, without
+        changing the law. Start a plant at (q_d, theta_d, dq_d, dtheta_d) to put it on the
+        nominal trajectory."""
+    def set_initial_motor_position(self, theta0: npt.ArrayLike) -> None:
+        """Start the internal dynamics at theta_d(t0) = ``theta0`` at the first call after
+        construction or ``reset()``."""
+    def clear_initial_motor_position(self) -> None:
+        """Back to the default start theta_d(t0) = K^-1 (y_d - D dy_d / K)."""
+    def reset(self) -> None:
+        """Forget the anchor: the next call starts the internal dynamics again."""
+    @property
+    def anchor_time(self) -> float | None:
+        """The time of the last call (None after construction or ``reset()``)."""
+    @property
+    def is_dynamic(self) -> bool:
+        """Whether some joint has spring damping D != 0."""
+
+@final
+class TorqueTracking:
+    """Feedforward + motor and joint-torque PD (001 slides, "Linear control"):
+    tau = tau_d + KP (theta_d - theta) + KD (dtheta_d - dtheta) + KP_J (tau_j_d - tau_j)
+    + KD_J (dtau_j_d - dtau_j), tau_j = K (theta - q) from the state with the law's K. A
+    dynamic law (its ``DampedFeedforward`` integrates the internal dynamics): ``compute``
+    takes the time; ``reset()`` forgets."""
+
+    def __new__(
+        cls,
+        model: Model,
+        drives: ElasticDrives,
+        kp: _Param,
+        kd: _Param,
+        kp_j: _Param,
+        kd_j: _Param,
+    ) -> TorqueTracking: ...
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    def compute(
+        self,
+        t: float,
+        q: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        dq: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike | None = None,
+        ddq_d: npt.ArrayLike | None = None,
+        d3q_d: npt.ArrayLike | None = None,
+        d4q_d: npt.ArrayLike | None = None,
+    ) -> _Vector:
+        """The motor torque at time ``t`` for the measured state and the reference sample at
+        ``t`` (``q_d = ref.sample(t)`` alone, or the five (nv,) arrays)."""
+    def reset(self) -> None:
+        """Forget the feedforward's anchor (the internal dynamics start again)."""
+    @property
+    def joint_torque(self) -> _Vector | None:
+        """tau_j = K (theta - q) of the last call (None before the first call)."""
+    @property
+    def joint_torque_rate(self) -> _Vector | None:
+        """dtau_j = K (dtheta - dq) of the last call (None before the first call)."""
+    @property
+    def desired_joint_torque(self) -> _Vector | None:
+        """tau_j_d = K (theta_d - q_d) of the last call (None before the first call)."""
+    @property
+    def desired_joint_torque_rate(self) -> _Vector | None:
+        """dtau_j_d of the last call (None before the first call)."""
 
 @final
 class NonlinearCancellation:
@@ -1592,7 +1701,7 @@ def read_mcap(path: str | PathLike[str], lenient: bool = False) -> _Result:
 class Simulation:
     """A closed-loop simulation of an elastic-joint robot: the plant of ``model`` with
     ``drives`` (model (1-2) of 000_daacad520e10b47d.txt), ``controller`` (any flexjoint
-    elastic-joint law, run in Rust; or a Python callable ``(t, q, theta, dq, dtheta) -> tau``),
+    elastic-joint law, e.g. ``TorqueTracking``, run in Rust; or a Python callable ``(t, q, theta, dq, dtheta) -> tau``),
     an optional ``reference`` (given to tracking laws and used for the tracking error), an
     initial state ``x0 = (q, theta, dq, dtheta)`` (default: at rest at the gravity
     equilibrium of the reference's start, or of q = 0), an optional link-side

@@ -267,7 +267,10 @@ controller_class! {
     methods {
         /// tau = tau_d + KP (theta_d - theta) + KD (dtheta_d - dtheta) for the reference
         /// sample: q_d = Reference.sample(t) of shape (5, nv) alone, or the five arrays.
-        #[pyo3(signature = (q, theta, dq, dtheta, q_d, dq_d = None, ddq_d = None, d3q_d = None, d4q_d = None))]
+        /// ``t``: the time of the control instant — needed with spring damping D != 0 (the
+        /// feedforward then integrates its internal dynamics from call to call); without it
+        /// such drives raise ``ValueError``.
+        #[pyo3(signature = (q, theta, dq, dtheta, q_d, dq_d = None, ddq_d = None, d3q_d = None, d4q_d = None, *, t = None))]
         #[allow(clippy::too_many_arguments)]
         fn compute<'py>(
             &self,
@@ -281,10 +284,19 @@ controller_class! {
             ddq_d: Option<&Bound<'py, PyAny>>,
             d3q_d: Option<&Bound<'py, PyAny>>,
             d4q_d: Option<&Bound<'py, PyAny>>,
+            t: Option<f64>,
         ) -> PyResult<Array<'py>> {
             let s = self.state([q, theta, dq, dtheta])?;
             let r = self.reference_args(q_d, [dq_d, ddq_d, d3q_d, d4q_d])?;
-            self.step_array(py, |c| c.compute(&s.elastic(), &r.view()))
+            self.step_array(py, |c| match t {
+                Some(t) => c.compute_at(t, &s.elastic(), &r.view()),
+                None => c.compute(&s.elastic(), &r.view()),
+            })
         }
+    }
+    actions {
+        /// Forget the feedforward's anchor (with spring damping the internal dynamics start
+        /// again at the next call).
+        reset,
     }
 }

@@ -246,6 +246,7 @@ macro_rules! controller_class {
     };
 }
 
+pub(crate) mod damped;
 mod devices;
 mod drives;
 pub(crate) mod elastic;
@@ -253,6 +254,7 @@ pub(crate) mod flexible;
 mod single_joint;
 mod variable_stiffness;
 
+use damped::*;
 use devices::*;
 pub(crate) use drives::PyElasticDrives;
 use elastic::*;
@@ -272,6 +274,8 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyFeedbackLinearization>()?;
     m.add_class::<PyFeedforward>()?;
     m.add_class::<PyLinearTracking>()?;
+    m.add_class::<PyDampedFeedforward>()?;
+    m.add_class::<PyTorqueTracking>()?;
     m.add_class::<PyNonlinearCancellation>()?;
     m.add_class::<PyVsaCancellation>()?;
     m.add_class::<PyAntagonisticConstantCancellation>()?;

@@ -313,8 +313,8 @@ impl LinearTracking {
             return Err(CtrlError::MissingCommand {
                 law: "linear_tracking",
                 what: "time t (with spring damping D != 0 the feedforward integrates its \
-                       internal dynamics: call LinearTracking::compute_at(t, ..) or \
-                       ElasticLaw::compute_into with the command's t)",
+                       internal dynamics: call LinearTracking::compute_at(t, ..) — in Python \
+                       compute(..., t=t) — or ElasticLaw::compute_into with the command's t)",
             });
         }
         self.compute_at(0.0, s, r)
