@@ -15,6 +15,7 @@ use flex_ctrl::{
     CancellingPd, ElasticDrives, ElasticState, FeedbackLinearization, Feedforward, FlGains,
     GravityCancellation, PdGains, PdQuasiStatic, Reference,
 };
+use flex_ctrl::{DampedFeedforward, LinearTracking, TorqueTracking};
 use flex_dyn::samples::{self, SampleRng};
 use flex_dyn::{Data, Model, rnea};
 
@@ -152,6 +153,56 @@ fn bench(c: &mut Criterion) {
                 d4q: &st.w[(k + 1) & 63],
             };
             black_box(ff.compute(&r).unwrap().tau);
+        })
+    });
+    group.finish();
+
+    // The laws on the damped feedforward (spring damping D = 5 on every joint: the internal
+    // dynamics are integrated at every call), called at 1 kHz control instants.
+    let damped = drives(arm_n)
+        .with_spring_damping(&vec![5.0; arm_n])
+        .unwrap();
+    let reference = |k: usize| Reference {
+        q: &st.q[k],
+        dq: &st.v[k],
+        ddq: &st.w[k],
+        d3q: &st.v[(k + 1) & 63],
+        d4q: &st.w[(k + 1) & 63],
+    };
+    let state = |k: usize| ElasticState {
+        q: &st.q[k],
+        theta: &st.th[k],
+        dq: &st.v[k],
+        dtheta: &st.w[k],
+    };
+    let mut group = c.benchmark_group("damped_feedforward");
+    let mut dff = DampedFeedforward::new(&arm, &damped).unwrap();
+    let (mut k, mut t) = (0usize, 0.0f64);
+    group.bench_function("panda", |b| {
+        b.iter(|| {
+            (k, t) = ((k + 1) & 63, t + 1e-3);
+            black_box(dff.compute(t, &reference(k)).unwrap().tau);
+        })
+    });
+    group.finish();
+    let mut group = c.benchmark_group("linear_tracking");
+    let mut lt = LinearTracking::new(&arm, &damped, &gains).unwrap();
+    let (mut k, mut t) = (0usize, 0.0f64);
+    group.bench_function("panda", |b| {
+        b.iter(|| {
+            (k, t) = ((k + 1) & 63, t + 1e-3);
+            black_box(lt.compute_at(t, &state(k), &reference(k)).unwrap());
+        })
+    });
+    group.finish();
+    let mut group = c.benchmark_group("torque_tracking");
+    let torque_gains = PdGains::uniform(arm_n, 2.0, 2e-3).unwrap();
+    let mut tt = TorqueTracking::new(&arm, &damped, &gains, &torque_gains).unwrap();
+    let (mut k, mut t) = (0usize, 0.0f64);
+    group.bench_function("panda", |b| {
+        b.iter(|| {
+            (k, t) = ((k + 1) & 63, t + 1e-3);
+            black_box(tt.compute(t, &state(k), &reference(k)).unwrap());
         })
     });
     group.finish();
