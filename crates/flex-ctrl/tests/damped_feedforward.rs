@@ -782,3 +782,48 @@ fn torque_tracking_on_the_nominal_state_is_the_feedforward() {
         Err(CtrlError::NonFinite { .. })
     ));
 }
+
+/// Sampled use (one call per control period) against RK4-stage use (calls every 50 µs): the
+/// same θ_d, θ̇_d, τ_d at the common instants, up to the forcing's interpolation error
+/// (≤ h⁴·max|z_d⁽⁴⁾|/384).
+#[test]
+fn coarse_and_fine_call_grids_agree() {
+    let model = samples::panda_arm().unwrap();
+    let n = model.nv();
+    let drives = ElasticDrives::uniform(n, 0.5, 5000.0, 0.2, 0.3)
+        .unwrap()
+        .with_spring_damping(&vec![5.0; n])
+        .unwrap();
+    let home = [0.0, -0.6, 0.0, -2.2, 0.0, 1.6, 0.8];
+    let traj = Sines::single(
+        &home,
+        &[0.4, 0.3, 0.4, 0.3, 0.5, 0.4, 0.6],
+        &[1.0, 1.5, 1.2, 2.0, 1.7, 2.2, 2.5],
+        &[0.0; 7],
+    )
+    .unwrap();
+    let mut coarse = DampedFeedforward::new(&model, &drives).unwrap();
+    let mut fine = DampedFeedforward::new(&model, &drives).unwrap();
+    let mut sample = ReferenceSample::new(n);
+    let (mut e_th, mut e_w, mut e_tau) = (0.0f64, 0.0f64, 0.0f64);
+    for i in 0..=1000 {
+        let t = 1e-3 * f64::from(i);
+        for j in (if i == 0 { 20 } else { 1 })..=20 {
+            let tf = t - 1e-3 + 5e-5 * f64::from(j);
+            traj.sample_into(tf, &mut sample).unwrap();
+            fine.compute(tf, &sample.view()).unwrap();
+        }
+        traj.sample_into(t, &mut sample).unwrap();
+        let c = coarse.compute(t, &sample.view()).unwrap();
+        e_th = e_th.max((c.theta - fine.motor_position()).amax());
+        e_w = e_w.max((c.dtheta - fine.motor_velocity()).amax());
+        e_tau = e_tau.max((c.tau - fine.nominal_torque()).amax());
+    }
+    println!(
+        "1 ms vs 50 µs calls over 1 s: theta {e_th:.2e} rad, dtheta {e_w:.2e} rad/s, tau {e_tau:.2e} N·m"
+    );
+    assert!(
+        e_th < 1e-14 && e_w < 1e-11 && e_tau < 1e-8,
+        "{e_th:e} {e_w:e} {e_tau:e}"
+    );
+}
