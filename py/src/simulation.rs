@@ -20,6 +20,7 @@ use pyo3::types::{PyDict, PyModule};
 
 use crate::controllers::PyElasticDrives;
 use crate::controllers::composite::PyCompositeControl;
+use crate::controllers::damped::PyTorqueTracking;
 use crate::controllers::elastic::{
     PyCancellingPd, PyFeedbackLinearization, PyGravityCancellation, PyLinearTracking, PyMotorPd,
     PyPdConstantGravity, PyPdOnlineGravity, PyPdQuasiStatic,
@@ -56,7 +57,8 @@ pub(crate) fn rust_law(obj: &Bound<'_, PyAny>) -> Option<Box<dyn ElasticLaw + Se
         PyFeedbackLinearization,
         PyLinearTracking,
         PyCompositeControl,
-        PyNonlinearCancellation
+        PyNonlinearCancellation,
+        PyTorqueTracking
     );
     None
 }
@@ -245,8 +247,9 @@ impl PySimulation {
                 return Err(PyTypeError::new_err(
                     "controller: expected a flexjoint elastic-joint controller (GravityCancellation, \
                      CancellingPd, MotorPd, PdConstantGravity, PdOnlineGravity, PdQuasiStatic, \
-                     FeedbackLinearization, LinearTracking, NonlinearCancellation, \
-                     InertiaShaping) or a callable (t, q, theta, dq, dtheta) -> tau",
+                     FeedbackLinearization, LinearTracking, TorqueTracking, CompositeControl, \
+                     NonlinearCancellation, InertiaShaping) or a callable \
+                     (t, q, theta, dq, dtheta) -> tau",
                 ));
             }
         };

@@ -247,6 +247,7 @@ macro_rules! controller_class {
 }
 
 pub(crate) mod composite;
+pub(crate) mod damped;
 mod devices;
 mod drives;
 pub(crate) mod elastic;
@@ -255,6 +256,7 @@ pub(crate) mod shaping;
 mod single_joint;
 mod variable_stiffness;
 
+use damped::*;
 use devices::*;
 pub(crate) use drives::PyElasticDrives;
 use elastic::*;
@@ -277,6 +279,8 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyFeedforward>()?;
     m.add_class::<PyLinearTracking>()?;
     m.add_class::<composite::PyCompositeControl>()?;
+    m.add_class::<PyDampedFeedforward>()?;
+    m.add_class::<PyTorqueTracking>()?;
     m.add_class::<PyNonlinearCancellation>()?;
     m.add_class::<PyVsaCancellation>()?;
     m.add_class::<PyAntagonisticConstantCancellation>()?;

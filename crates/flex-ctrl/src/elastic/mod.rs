@@ -17,6 +17,7 @@
 //! | [`shaping`] | [`InertiaShaping`]: motor-inertia shaping B → B_θ with a joint-torque sensor around any outer law; [`TorqueSensorState`] | 001 "Full-state feedback" |
 //! | [`single_joint`] | [`SingleJoint`]: one elastic joint without gravity, θ/τ and q/τ, PD with link/motor [`Sensors`], closed-loop poles | 001 "Single flexible joint example" |
 //! | [`tracking`] | [`FeedbackLinearization`], [`Feedforward`], [`LinearTracking`] | 001 "Trajectory tracking" |
+//! | [`damped`] | [`DampedFeedforward`] (internal dynamics D θ̇_d + K θ_d = y_d), [`TorqueTracking`] | 001 "Presence of dissipative terms", "Linear control" |
 //!
 //! Every controller is built once (it owns its workspace) and its `compute` neither allocates
 //! nor panics; non-finite or mis-sized inputs return an error instead of a torque, and a
@@ -24,6 +25,7 @@
 
 pub mod cancellation;
 pub mod composite;
+pub mod damped;
 pub mod drives;
 pub mod gains;
 pub mod regulation;
@@ -34,6 +36,7 @@ pub mod tracking;
 
 pub use cancellation::{CancellingPd, GravityCancellation};
 pub use composite::CompositeControl;
+pub use damped::{DampedFeedforward, DampedFeedforwardOutput, TorqueTracking};
 pub use drives::{ElasticDrives, ElasticDrivesBuilder};
 pub use gains::{FlGains, PdGains};
 pub use regulation::{
