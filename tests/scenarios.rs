@@ -201,6 +201,27 @@ fn torque_feedback_regulates_faster_and_calmer_than_the_plain_motor_pd() {
 }
 
 #[test]
+fn damped_feedforward_is_exact_and_the_algebraic_one_is_not() {
+    let s = assert_passes("damped-feedforward");
+    assert!(s.value < 1e-8, "{s}");
+    assert!(
+        s.figure("max_error_without_internal_dynamics").unwrap() > 1e4 * s.value,
+        "{s}"
+    );
+}
+
+#[test]
+fn torque_tracking_with_a_stiffness_error_has_the_predicted_static_errors() {
+    let s = assert_passes("torque-tracking");
+    // Formed with the law's wrong K, the torque loop makes the error worse, not better.
+    assert!(
+        s.figure("max_error_torque_tracking_encoders").unwrap()
+            > 2.0 * s.figure("max_error_linear_tracking").unwrap(),
+        "{s}"
+    );
+}
+
+#[test]
 fn composite_control_error_falls_as_k_to_the_minus_one_half() {
     let s = assert_passes("composite-control");
     // Singular perturbation: the error is O(ε) = O(K^-1/2).

@@ -64,3 +64,19 @@ def test_feedback_linearization_with_spring_damping_is_third_order() -> None:
         fj.FeedbackLinearization(model, damped, gains=(1e4, 4e3, 600.0, 40.0))
     with pytest.raises(ValueError, match="some joints only"):
         fj.FeedbackLinearization(model, fj.ElasticDrives([0.05, 0.05], [200.0, 200.0], d_spring=[0.5, 0.0]), lam=10.0)
+
+
+def test_torque_tracking_from_a_torque_sensor_equals_the_state_path() -> None:
+    model = fj.Model.panda_arm()
+    drives = fj.ElasticDrives.uniform(7, 0.5, 5000.0, d_spring=5.0)
+    ref = fj.Reference.rest_to_rest([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8], [0.3, -0.1, 0.2, -1.8, 0.3, 2.0, 1.0], 2.0)
+    a = fj.TorqueTracking(model, drives, 200.0, 20.0, 2.0, 0.01)
+    b = fj.TorqueTracking(model, drives, 200.0, 20.0, 2.0, 0.01)
+    r = ref.sample(0.5)
+    q = r[0] + 0.01
+    th, dq, dth = r[0] + 0.02, np.full(7, 0.1), np.full(7, -0.2)
+    tau = a.compute(0.5, q, th, dq, dth, r)
+    sensor = b.compute_with_torque(0.5, th, dth, 5000.0 * (th - q), 5000.0 * (dth - dq), r)
+    np.testing.assert_allclose(sensor, tau, rtol=0, atol=1e-9)
+    with pytest.raises(ValueError):
+        b.compute_with_torque(0.6, th, dth, np.full(7, np.nan), dth, ref.sample(0.6))

@@ -827,3 +827,53 @@ fn coarse_and_fine_call_grids_agree() {
         "{e_th:e} {e_w:e} {e_tau:e}"
     );
 }
+
+/// The torque-sensor path of torque tracking equals the state path when the sensor reads
+/// τ_J = K(θ − q), τ̇_J = K(θ̇ − q̇) with the law's K, and it reads nothing else: changing q
+/// changes nothing once τ_J is given.
+#[test]
+fn torque_tracking_from_a_torque_sensor_equals_the_state_path() {
+    use flex_ctrl::TorqueSensorState;
+    let model = samples::panda_arm().unwrap();
+    let n = model.nv();
+    let mut rng = SampleRng::new(21);
+    let drives = panda_drives(&mut rng, n, &vec![5.0; n]);
+    let motor = PdGains::uniform(n, 200.0, 20.0).unwrap();
+    let torque = PdGains::uniform(n, 2.0, 0.01).unwrap();
+    let mut a = TorqueTracking::new(&model, &drives, &motor, &torque).unwrap();
+    let mut b = a.clone();
+    let s = random_reference(&mut rng, n);
+    let r = rview(&s);
+    let q: Vec<f64> = r.q.iter().map(|x| x + 0.01).collect();
+    let th: Vec<f64> = r.q.iter().map(|x| x + 0.02).collect();
+    let (dq, w) = (vec![0.1; n], vec![-0.2; n]);
+    let k = drives.stiffness();
+    let tau_j: Vec<f64> = (0..n).map(|j| k[j] * (th[j] - q[j])).collect();
+    let dtau_j: Vec<f64> = (0..n).map(|j| k[j] * (w[j] - dq[j])).collect();
+    for t in [0.0, 1e-3] {
+        let st = ElasticState {
+            q: &q,
+            theta: &th,
+            dq: &dq,
+            dtheta: &w,
+        };
+        let from_state = a.compute(t, &st, &r).unwrap().clone();
+        let m = TorqueSensorState {
+            theta: &th,
+            dtheta: &w,
+            tau_j: &tau_j,
+            dtau_j: &dtau_j,
+        };
+        let from_sensor = b.compute_with_torque(t, &m, &r).unwrap().clone();
+        close(&from_state, &from_sensor, 1e-9);
+        assert_eq!(b.joint_torque().as_slice(), tau_j.as_slice());
+    }
+    let bad = [f64::NAN; 7];
+    let m = TorqueSensorState {
+        theta: &th,
+        dtheta: &w,
+        tau_j: &bad,
+        dtau_j: &dtau_j,
+    };
+    assert!(b.compute_with_torque(2e-3, &m, &r).is_err());
+}

@@ -281,6 +281,13 @@ fn the_damped_feedforward_laws_are_allocation_free() {
             ff.initial_motor_state(t, &r).unwrap();
             lt.compute_at(t, &s, &r).unwrap();
             tt.compute(t, &s, &r).unwrap();
+            let m = flex_ctrl::TorqueSensorState {
+                theta: &th,
+                dtheta: &v,
+                tau_j: &v,
+                dtau_j: &v,
+            };
+            tt.compute_with_torque(t, &m, &r).unwrap();
             let cmd = Command::at(t).with_reference(r);
             lt_law.compute_into(&s, &cmd, &mut tau).unwrap();
             tt_law.compute_into(&s, &cmd, &mut tau).unwrap();

@@ -151,6 +151,16 @@ pub const SCENARIOS: &[ScenarioInfo] = &[
         3.0,
     ),
     info(
+        "damped-feedforward",
+        "Panda arm with spring damping D = 5: open-loop nominal torque through the internal dynamics D theta_d' + K theta_d = y_d (001); q == q_d",
+        3.0,
+    ),
+    info(
+        "torque-tracking",
+        "Panda arm, D = 5, controllers' K 5 % high: linear tracking vs torque tracking (encoders / torque sensor); errors = static prediction",
+        3.0,
+    ),
+    info(
         "composite-control",
         "two-link arm (001 singular perturbation): composite control, rigid computed torque + fast torque damping, K = 1e3..1e5; error slope vs K",
         5.0,
@@ -276,6 +286,8 @@ pub fn run(
         }
         "vsa-fl" => flexible::vsa_fl(&cfg, sink, progress),
         "torque-feedback-pd" => torque::torque_feedback_pd(&cfg, sink, progress),
+        "damped-feedforward" => torque::damped_feedforward(&cfg, sink, progress),
+        "torque-tracking" => torque::torque_tracking(&cfg, sink, progress),
         "composite-control" => torque::composite_control(&cfg, sink, progress),
         "single-joint-sensors" => torque::single_joint_sensors(&cfg, sink, progress),
         other => Err(SimError::UnknownScenario {

@@ -1116,6 +1116,20 @@ class TorqueTracking:
     ) -> _Vector:
         """The motor torque at time ``t`` for the measured state and the reference sample at
         ``t`` (``q_d = ref.sample(t)`` alone, or the five (nv,) arrays)."""
+    def compute_with_torque(
+        self,
+        t: float,
+        theta: npt.ArrayLike,
+        dtheta: npt.ArrayLike,
+        tau_j: npt.ArrayLike,
+        dtau_j: npt.ArrayLike,
+        q_d: npt.ArrayLike,
+        dq_d: npt.ArrayLike | None = None,
+        ddq_d: npt.ArrayLike | None = None,
+        d3q_d: npt.ArrayLike | None = None,
+        d4q_d: npt.ArrayLike | None = None,
+    ) -> _Vector:
+        """The same law from a joint-torque sensor: measured theta, dtheta, tau_j, dtau_j."""
     def reset(self) -> None:
         """Forget the feedforward's anchor (the internal dynamics start again)."""
     @property

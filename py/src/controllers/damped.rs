@@ -6,7 +6,7 @@
 use flex_ctrl::{DampedFeedforward, TorqueTracking};
 use pyo3::prelude::*;
 
-use crate::convert::{Array, Pair, array1, scalar_or_vector};
+use crate::convert::{Array, Pair, array1, scalar_or_vector, vector};
 use crate::dynamics::PyModel;
 use crate::errors::OrRaise;
 use crate::wrapped::{LawCalls, copy, law_class};
@@ -179,6 +179,43 @@ law_class! {
             let s = self.state([q, theta, dq, dtheta])?;
             let r = self.reference_args(q_d, [dq_d, ddq_d, d3q_d, d4q_d])?;
             self.step_array(py, |c| c.compute(t, &s.elastic(), &r.view()))
+        }
+
+        /// The same law from a joint-torque sensor: the measured motor position and velocity
+        /// and the measured tau_j, dtau_j (no link position needed), at time ``t``.
+        #[pyo3(signature = (t, theta, dtheta, tau_j, dtau_j, q_d, dq_d = None, ddq_d = None, d3q_d = None, d4q_d = None))]
+        #[allow(clippy::too_many_arguments)]
+        fn compute_with_torque<'py>(
+            &self,
+            py: Python<'py>,
+            t: f64,
+            theta: &Bound<'py, PyAny>,
+            dtheta: &Bound<'py, PyAny>,
+            tau_j: &Bound<'py, PyAny>,
+            dtau_j: &Bound<'py, PyAny>,
+            q_d: &Bound<'py, PyAny>,
+            dq_d: Option<&Bound<'py, PyAny>>,
+            ddq_d: Option<&Bound<'py, PyAny>>,
+            d3q_d: Option<&Bound<'py, PyAny>>,
+            d4q_d: Option<&Bound<'py, PyAny>>,
+        ) -> PyResult<Array<'py>> {
+            let n = self.nv;
+            let [theta, dtheta, tau_j, dtau_j] = [
+                vector(theta, "theta", n)?,
+                vector(dtheta, "dtheta", n)?,
+                vector(tau_j, "tau_j", n)?,
+                vector(dtau_j, "dtau_j", n)?,
+            ];
+            let r = self.reference_args(q_d, [dq_d, ddq_d, d3q_d, d4q_d])?;
+            self.step_array(py, |c| {
+                let m = flex_ctrl::TorqueSensorState {
+                    theta: &theta,
+                    dtheta: &dtheta,
+                    tau_j: &tau_j,
+                    dtau_j: &dtau_j,
+                };
+                c.compute_with_torque(t, &m, &r.view())
+            })
         }
     }
     results {

@@ -96,6 +96,7 @@ use nalgebra::DVector;
 use crate::check::{check_input, check_output, getters, izip};
 use crate::elastic::drives::ElasticDrives;
 use crate::elastic::gains::PdGains;
+use crate::elastic::shaping::TorqueSensorState;
 use crate::elastic::state::{ElasticRobot, ElasticState};
 use crate::elastic::tracking::Reference;
 use crate::error::{CtrlError, Result};
@@ -569,6 +570,61 @@ impl TorqueTracking {
                 + kd * (w_d - w)
                 + kpj * (tj_d - *tj)
                 + kdj * (dtj_d - *dtj);
+        }
+        check_output("torque", &self.tau)?;
+        Ok(&self.tau)
+    }
+
+    /// The same law from a joint-torque sensor instead of a link encoder: the measured motor
+    /// position and velocity and the measured τ_J, τ̇_J (the law needs no q). With a sensor
+    /// the torque loop acts on the true joint torque, whereas [`Self::compute`] forms
+    /// τ_J = K(θ − q) with the law's own K.
+    ///
+    /// # Errors
+    /// Non-finite or mis-sized inputs (naming them), a feedforward error, or a non-finite
+    /// torque.
+    pub fn compute_with_torque(
+        &mut self,
+        t: f64,
+        m: &TorqueSensorState<'_>,
+        r: &Reference<'_>,
+    ) -> Result<&DVector<f64>> {
+        m.check(self.nv())?;
+        let out = self.ff.compute(t, r)?;
+        for (
+            out_tau,
+            (tj, dtj),
+            (tau_d, th_d, w_d, tj_d, dtj_d),
+            (th, w, tj_m, dtj_m),
+            (kp, kd, kpj, kdj),
+        ) in izip!(
+            self.tau.as_mut_slice().iter_mut(),
+            izip!(
+                self.tau_j.as_mut_slice().iter_mut(),
+                self.dtau_j.as_mut_slice().iter_mut()
+            ),
+            izip!(
+                out.tau.as_slice().iter(),
+                out.theta.as_slice().iter(),
+                out.dtheta.as_slice().iter(),
+                out.tau_j.as_slice().iter(),
+                out.dtau_j.as_slice().iter()
+            ),
+            izip!(m.theta, m.dtheta, m.tau_j, m.dtau_j),
+            izip!(
+                self.motor.kp().as_slice().iter(),
+                self.motor.kd().as_slice().iter(),
+                self.torque.kp().as_slice().iter(),
+                self.torque.kd().as_slice().iter()
+            ),
+        ) {
+            *tj = *tj_m;
+            *dtj = *dtj_m;
+            *out_tau = tau_d
+                + kp * (th_d - th)
+                + kd * (w_d - w)
+                + kpj * (tj_d - tj_m)
+                + kdj * (dtj_d - dtj_m);
         }
         check_output("torque", &self.tau)?;
         Ok(&self.tau)
