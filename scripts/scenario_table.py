@@ -75,7 +75,8 @@ def render(binary: Path) -> str:
         "elastic-pd-constant", "elastic-pd-online", "elastic-pd-quasistatic", "elastic-fl",
         "cubic-cancel", "vsa-cubic-cancel", "vsa2-cancel", "antagonistic-cancel",
         "antagonistic-cancel-one-motor", "antagonistic-cancel-natural", "panda-elastic-fl",
-        "vsa-fl",
+        "vsa-fl", "torque-feedback-pd", "damped-feedforward", "torque-tracking",
+        "composite-control", "single-joint-sensors",
     )}
     panda_20 = run(binary, "panda-elastic-fl", "--duration", "20")
     panda_5k = run(binary, "panda-elastic-fl", "--control-period", "2e-4")
@@ -114,6 +115,34 @@ def render(binary: Path) -> str:
          "max \\|q − q_d\\|, \\|k − k_d\\| over the last second",
          f"{sci(r['vsa-fl']['max_error_last_second'])} rad, "
          f"{sci(max(float(r['vsa-fl']['model1_k_error']), float(r['vsa-fl']['model2_k_error'])))}", "< 1e-6"),
+        ("`torque-feedback-pd` (Panda, D = 5, motor PD + g(q_d) inside joint-torque feedback B_θ = B/10)",
+         "settling time (±2 %), overshoot: shaped vs plain PD",
+         f"{fixed(r['torque-feedback-pd']['settling_time_shaped'], 2)} vs "
+         f"{fixed(r['torque-feedback-pd']['settling_time_plain'], 2)} s; "
+         f"{float(r['torque-feedback-pd']['overshoot_percent_shaped']):.0f} vs "
+         f"{float(r['torque-feedback-pd']['overshoot_percent_plain']):.0f} %",
+         "shaped faster, no more overshoot or reversals"),
+        ("`damped-feedforward` (Panda, spring damping D = 5, open loop)",
+         "max \\|q − q_d\\|; without the internal dynamics",
+         two("damped-feedforward", "max_tracking_error", "max_error_without_internal_dynamics"),
+         "< 1e-8; > 1e-6"),
+        ("`torque-tracking` (Panda, D = 5, controllers' K 5 % high)",
+         "final \\|q − q_d\\|: linear tracking; torque tracking on encoders; on a torque sensor",
+         f"{sci(r['torque-tracking']['final_error_linear_tracking'])}; "
+         f"{sci(r['torque-tracking']['final_error_torque_tracking_encoders'])}; "
+         f"{sci(r['torque-tracking']['final_error_torque_sensor'])} rad",
+         "= static prediction (5 %)"),
+        ("`composite-control` (two-link arm, K = 10³ … 10⁵)",
+         "log–log slope of max \\|q − q_d\\| against K",
+         f"{float(r['composite-control']['error_slope_vs_k']):.3f} "
+         f"({sci(r['composite-control']['error_k1e3'])} → {sci(r['composite-control']['error_k1e5'])} rad)",
+         "≤ −0.4 (theory −½)"),
+        ("`single-joint-sensors` (4 sensor pairs, D, F_q, F_θ)",
+         "stable pairs; largest \\|rate − pole\\|/\\|pole\\|",
+         f"{int(float(r['single-joint-sensors']['stable_combinations']))}; "
+         + sci(max(abs(float(r['single-joint-sensors'][f'rate_{k}']) / float(r['single-joint-sensors'][f'pole_{k}']) - 1.0)
+                   for k in ("link_link", "motor_link", "link_motor", "motor_motor"))),
+         "2 (slides); < 1 %"),
     ]
     for name, f in r.items():
         if not f["passed"]:

@@ -174,8 +174,10 @@ def test_feedback_linearization_single_link() -> None:
         fj.FeedbackLinearization(LINK, drives(), lam=1.0, gains=gains)
     with pytest.raises(ValueError, match="Hurwitz"):
         fj.FeedbackLinearization(LINK, drives(), gains=(1.0, 1.0, 1.0, -1.0))
+    with pytest.raises(ValueError, match="third-order gains are for drives with spring damping"):
+        fj.FeedbackLinearization(LINK, drives(), gains=(1000.0, 300.0, 30.0))
     with pytest.raises(ValueError, match="4 entries"):
-        fj.FeedbackLinearization(LINK, drives(), gains=(1.0, 1.0, 1.0))  # type: ignore[arg-type]
+        fj.FeedbackLinearization(LINK, drives(), gains=(1.0, 1.0))  # type: ignore[arg-type]
 
 
 def feedforward_closed_form(r: np.ndarray) -> tuple[float, float, float]:

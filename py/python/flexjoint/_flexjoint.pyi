@@ -34,6 +34,7 @@ __all__ = [
     "ElasticDrives",
     "GravityCancellation",
     "CancellingPd",
+    "CompositeControl",
     "MotorPd",
     "PdConstantGravity",
     "PdOnlineGravity",
