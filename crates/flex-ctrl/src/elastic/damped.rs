@@ -534,45 +534,22 @@ impl TorqueTracking {
         r: &Reference<'_>,
     ) -> Result<&DVector<f64>> {
         s.check(self.nv())?;
-        let out = self.ff.compute(t, r)?;
-        for (
-            out_tau,
-            (tj, dtj),
-            (tau_d, th_d, w_d, tj_d, dtj_d),
-            (q, th, dq, w),
-            (k, kp, kd, kpj, kdj),
-        ) in izip!(
-            self.tau.as_mut_slice().iter_mut(),
-            izip!(
-                self.tau_j.as_mut_slice().iter_mut(),
-                self.dtau_j.as_mut_slice().iter_mut()
-            ),
-            izip!(
-                out.tau.as_slice().iter(),
-                out.theta.as_slice().iter(),
-                out.dtheta.as_slice().iter(),
-                out.tau_j.as_slice().iter(),
-                out.dtau_j.as_slice().iter()
-            ),
-            izip!(s.q, s.theta, s.dq, s.dtheta),
-            izip!(
-                self.k.as_slice().iter(),
-                self.motor.kp().as_slice().iter(),
-                self.motor.kd().as_slice().iter(),
-                self.torque.kp().as_slice().iter(),
-                self.torque.kd().as_slice().iter()
-            ),
-        ) {
+        for ((tj, dtj), (k, (q, th, dq, w))) in self
+            .tau_j
+            .as_mut_slice()
+            .iter_mut()
+            .zip(self.dtau_j.as_mut_slice().iter_mut())
+            .zip(
+                self.k
+                    .as_slice()
+                    .iter()
+                    .zip(izip!(s.q, s.theta, s.dq, s.dtheta)),
+            )
+        {
             *tj = k * (th - q);
             *dtj = k * (w - dq);
-            *out_tau = tau_d
-                + kp * (th_d - th)
-                + kd * (w_d - w)
-                + kpj * (tj_d - *tj)
-                + kdj * (dtj_d - *dtj);
         }
-        check_output("torque", &self.tau)?;
-        Ok(&self.tau)
+        self.law_torque(t, s.theta, s.dtheta, r)
     }
 
     /// The same law from a joint-torque sensor instead of a link encoder: the measured motor
@@ -590,19 +567,22 @@ impl TorqueTracking {
         r: &Reference<'_>,
     ) -> Result<&DVector<f64>> {
         m.check(self.nv())?;
+        self.tau_j.copy_from_slice(m.tau_j);
+        self.dtau_j.copy_from_slice(m.dtau_j);
+        self.law_torque(t, m.theta, m.dtheta, r)
+    }
+
+    /// τ from the motor state and the joint torque in `tau_j`, `dtau_j` (checked inputs).
+    fn law_torque(
+        &mut self,
+        t: f64,
+        theta: &[f64],
+        dtheta: &[f64],
+        r: &Reference<'_>,
+    ) -> Result<&DVector<f64>> {
         let out = self.ff.compute(t, r)?;
-        for (
-            out_tau,
-            (tj, dtj),
-            (tau_d, th_d, w_d, tj_d, dtj_d),
-            (th, w, tj_m, dtj_m),
-            (kp, kd, kpj, kdj),
-        ) in izip!(
+        for (out_tau, (tau_d, th_d, w_d, tj_d, dtj_d), (th, w, tj, dtj), (kp, kd, kpj, kdj)) in izip!(
             self.tau.as_mut_slice().iter_mut(),
-            izip!(
-                self.tau_j.as_mut_slice().iter_mut(),
-                self.dtau_j.as_mut_slice().iter_mut()
-            ),
             izip!(
                 out.tau.as_slice().iter(),
                 out.theta.as_slice().iter(),
@@ -610,7 +590,12 @@ impl TorqueTracking {
                 out.tau_j.as_slice().iter(),
                 out.dtau_j.as_slice().iter()
             ),
-            izip!(m.theta, m.dtheta, m.tau_j, m.dtau_j),
+            izip!(
+                theta,
+                dtheta,
+                self.tau_j.as_slice().iter(),
+                self.dtau_j.as_slice().iter()
+            ),
             izip!(
                 self.motor.kp().as_slice().iter(),
                 self.motor.kd().as_slice().iter(),
@@ -618,13 +603,8 @@ impl TorqueTracking {
                 self.torque.kd().as_slice().iter()
             ),
         ) {
-            *tj = *tj_m;
-            *dtj = *dtj_m;
-            *out_tau = tau_d
-                + kp * (th_d - th)
-                + kd * (w_d - w)
-                + kpj * (tj_d - tj_m)
-                + kdj * (dtj_d - dtj_m);
+            *out_tau =
+                tau_d + kp * (th_d - th) + kd * (w_d - w) + kpj * (tj_d - tj) + kdj * (dtj_d - dtj);
         }
         check_output("torque", &self.tau)?;
         Ok(&self.tau)
