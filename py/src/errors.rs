@@ -19,7 +19,7 @@
 //!
 //! | Rust variant | Python class |
 //! | --- | --- |
-//! | `DimensionMismatch`, `DynError::NonFinite`, `CtrlError::NonFinite`, `CtrlError::InvalidParameter`, `CtrlError::Parse`, `SimError::InvalidOption`, `SimError::UnknownScenario` | `ValueError` |
+//! | `DimensionMismatch`, `DynError::NonFinite`, `DynError::UnknownFrame`, `CtrlError::NonFinite`, `CtrlError::InvalidParameter`, `CtrlError::Parse`, `SimError::InvalidOption`, `SimError::UnknownScenario` | `ValueError` |
 //! | `Singular` | `SingularError` |
 //! | `NoConvergence` | `NoConvergenceError` |
 //! | `OutOfDomain` | `OutOfDomainError` |
@@ -123,7 +123,9 @@ pub(crate) trait Classify: Display + std::error::Error {
 impl Classify for DynError {
     fn class(&self) -> Class {
         match self {
-            DynError::DimensionMismatch { .. } | DynError::NonFinite { .. } => Class::Value,
+            DynError::DimensionMismatch { .. }
+            | DynError::NonFinite { .. }
+            | DynError::UnknownFrame { .. } => Class::Value,
             DynError::Singular { .. } => Class::Singular,
             DynError::UnsupportedJoint { .. }
             | DynError::UrdfParse { .. }

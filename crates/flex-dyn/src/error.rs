@@ -21,6 +21,14 @@ pub enum DynError {
         /// Which argument.
         what: &'static str,
     },
+    /// A frame index is out of range of the model's frames ([`crate::Model::frames`]).
+    #[error("frame index {index} is out of range (the model has {nframes} frames)")]
+    UnknownFrame {
+        /// The frame index that was passed.
+        index: usize,
+        /// The number of frames of the model.
+        nframes: usize,
+    },
     /// A matrix that must be invertible (e.g. the mass matrix) is singular or not positive definite.
     #[error("{what} is singular or not positive definite")]
     Singular {

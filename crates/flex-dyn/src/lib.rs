@@ -8,7 +8,9 @@
 //! - [`crba`] (mass matrix), [`cholesky`] (in place) and [`mass_solve_in_place`];
 //! - [`forward_dynamics`] q̈ = M⁻¹(τ − c − g) and [`forward_kinematics`];
 //! - [`rnea_derivatives`] — τ, τ̇, τ̈ along a motion with known q … q⁽⁴⁾ in one O(n) pass;
-//! - [`gravity_derivatives`] (g, ġ, g̈) and [`gravity_jacobian`] ∂g/∂q.
+//! - [`gravity_derivatives`] (g, ġ, g̈) and [`gravity_jacobian`] ∂g/∂q;
+//! - [`frame_jacobian`] (in the [`ReferenceFrame`] conventions of Pinocchio) and
+//!   [`frame_classical_acceleration_bias`] (the frame's acceleration at q̈ = 0).
 //!
 //! After `Data::new`, no algorithm allocates, locks, does I/O or panics; every input is
 //! checked for size ([`DynError::DimensionMismatch`]) and finiteness ([`DynError::NonFinite`]),
@@ -36,6 +38,7 @@ mod algorithms;
 mod data;
 pub mod error;
 mod high_order;
+mod kinematics;
 mod model;
 pub mod samples;
 pub mod spatial;
@@ -52,6 +55,7 @@ pub use high_order::{
     HighOrderOptions, TorqueDerivatives, gravity_derivatives, gravity_jacobian, rnea_derivatives,
     rnea_derivatives_with, rnea_first_derivative,
 };
+pub use kinematics::{ReferenceFrame, frame_classical_acceleration_bias, frame_jacobian};
 pub use model::{
     DEFAULT_GRAVITY, Frame, JointKind, JointLimits, MAX_MATRIX_BYTES, MAX_NV, MAX_PARAMETER, Model,
     ModelBuilder,
