@@ -18,7 +18,12 @@ holding the model summary and 12 random states with:
   ``q(t) = q + v t + a t^2/2 + jerk t^3/6 + snap t^4/24``;
 * the same for gravity: ``dg_dq`` (analytic), ``dg = dg_dq @ v`` and ``ddg``
   (6th-order central difference of the analytic ``dg(t) = dg_dq(q(t)) qdot(t)``);
-* the world placement of every joint frame (``data.oMi``).
+* the world placement of every joint frame (``data.oMi``);
+* for a few link frames (matched by name), the frame Jacobian
+  (``computeFrameJacobian``) and the classical acceleration at zero joint
+  acceleration (``getFrameClassicalAcceleration`` after
+  ``forwardKinematics(q, v, 0)``) in the LOCAL, WORLD and LOCAL_WORLD_ALIGNED
+  conventions.
 
 Robots: Panda (arm + two independent finger joints, nv = 9), UR5 (nv = 6) and
 Baxter (a fixed-base *tree*: head + two arms + grippers, nv = 19).  All are
@@ -208,6 +213,51 @@ def vec(x) -> list:
     return [float(y) for y in np.asarray(x).ravel()]
 
 
+# Model frames (by name) whose Jacobian is stored: see ``fixture_frames``.
+REFERENCE_FRAMES = (
+    ("local", pin.LOCAL),
+    ("world", pin.WORLD),
+    ("local_world_aligned", pin.LOCAL_WORLD_ALIGNED),
+)
+
+
+def fixture_frames(model) -> list:
+    """Names of the BODY (URDF link) frames whose Jacobian is stored: the link of the middle
+    joint, the link of the last joint and the last link frame not on the fixed base (a tool
+    frame offset from its joint, e.g. UR5 ``tool0``, Panda ``panda_hand_tcp``)."""
+    bodies = [f for f in model.frames if f.type == pin.BODY]
+    mid = next(f.name for f in bodies if f.parentJoint == model.njoints // 2)
+    last = next(f.name for f in bodies if f.parentJoint == model.njoints - 1)
+    tool = [f.name for f in bodies if f.parentJoint > 0][-1]
+    names = []
+    for n in (mid, last, tool):
+        if n not in names:
+            names.append(n)
+    return names
+
+
+def frame_kinematics(model, data, q, v):
+    """Frame Jacobians (``computeFrameJacobian``) and classical accelerations at zero joint
+    acceleration (``getFrameClassicalAcceleration`` after ``forwardKinematics(q, v, 0)``),
+    in the three conventions, for the frames of ``fixture_frames``."""
+    out = []
+    for name in fixture_frames(model):
+        fid = model.getFrameId(name, pin.BODY)
+        entry = {"frame": name, "jacobian": {}, "classical_acceleration": {}}
+        for key, rf in REFERENCE_FRAMES:
+            J = np.array(pin.computeFrameJacobian(model, data, q, fid, rf), copy=True)
+            pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+            pin.updateFramePlacements(model, data)
+            acc = pin.getFrameClassicalAcceleration(model, data, fid, rf)
+            vel = pin.getFrameVelocity(model, data, fid, rf)
+            # self-consistency (not stored): J v is the frame velocity
+            assert np.max(np.abs(J @ v - vel.vector)) < 1e-12 * max(1.0, np.max(np.abs(vel.vector)))
+            entry["jacobian"][key] = rows(J)
+            entry["classical_acceleration"][key] = vec(acc.vector)
+        out.append(entry)
+    return out
+
+
 def make_sample(model, data, rng, h):
     nv = model.nv
     q = uniform_q(rng, model)
@@ -268,6 +318,8 @@ def make_sample(model, data, rng, h):
         d0 = dtau_analytic(model, data, q, np.zeros(nv), a, e)[0]
         assert np.max(np.abs(d0 - M[:, i])) < 1e-10 * max(1.0, np.max(np.abs(M))), "dtau(v=0, jerk=e_i) != M e_i"
 
+    frame_jacobians = frame_kinematics(model, data, q, v)
+
     pin.forwardKinematics(model, data, q)
     frames = [
         {"translation": vec(data.oMi[i].translation), "rotation": rows(data.oMi[i].rotation)}
@@ -287,6 +339,7 @@ def make_sample(model, data, rng, h):
         "dg_dq": rows(dgdq), "dg": vec(dg), "ddg": vec(ddg),
         "ddg_err_estimate": float(np.max(np.abs(ddg - ddg4))),
         "frames": frames,
+        "frame_jacobians": frame_jacobians,
     }
     extra = {  # 6th-order truncation estimate via the 2h step, for the summary only
         "ddtau_rich": float(np.max(np.abs(ddtau_h2 - ddtau))) / 63.0,
@@ -324,6 +377,11 @@ def verify(fx: dict) -> dict:
         assert len(s["M"]) == n and all(len(r) == n for r in s["M"])
         assert len(s["dg_dq"]) == n and all(len(r) == n for r in s["dg_dq"])
         assert len(s["frames"]) == n
+        for fj in s["frame_jacobians"]:
+            for key, _ in REFERENCE_FRAMES:
+                J = fj["jacobian"][key]
+                assert len(J) == 6 and all(len(r) == n for r in J)
+                assert len(fj["classical_acceleration"][key]) == 6
     return worst
 
 

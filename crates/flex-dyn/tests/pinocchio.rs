@@ -8,7 +8,8 @@
 )]
 
 use flex_dyn::{
-    Data, Model, crba, forward_dynamics, forward_kinematics, gravity, gravity_derivatives,
+    Data, Model, ReferenceFrame, crba, forward_dynamics, forward_kinematics,
+    frame_classical_acceleration_bias, frame_jacobian, gravity, gravity_derivatives,
     gravity_jacobian, nonlinear_effects, rnea, rnea_derivatives,
 };
 use nalgebra::DMatrix;
@@ -18,6 +19,22 @@ use serde::Deserialize;
 struct FrameRef {
     translation: Vec<f64>,
     rotation: Vec<Vec<f64>>,
+}
+
+/// One convention's value, keyed as Pinocchio's `ReferenceFrame` (`pin.LOCAL`, …).
+#[derive(Deserialize)]
+struct ByReference<T> {
+    local: T,
+    world: T,
+    local_world_aligned: T,
+}
+
+/// `computeFrameJacobian` and `getFrameClassicalAcceleration` (at q̈ = 0) of a link frame.
+#[derive(Deserialize)]
+struct FrameJacobianRef {
+    frame: String,
+    jacobian: ByReference<Vec<Vec<f64>>>,
+    classical_acceleration: ByReference<Vec<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -40,6 +57,7 @@ struct Sample {
     dg: Vec<f64>,
     ddg: Vec<f64>,
     frames: Vec<FrameRef>,
+    frame_jacobians: Vec<FrameJacobianRef>,
 }
 
 #[derive(Deserialize)]
@@ -176,4 +194,66 @@ fn panda_matches_pinocchio() {
 #[test]
 fn baxter_tree_matches_pinocchio() {
     check_robot("baxter");
+}
+
+/// Frame Jacobians and classical accelerations of link frames (matched by name) against
+/// Pinocchio's `computeFrameJacobian` and `getFrameClassicalAcceleration`.
+fn check_frame_kinematics(robot: &str) {
+    let (fx, model) = load(robot);
+    let mut data = Data::new(&model);
+    let mut jac = DMatrix::zeros(6, model.nv());
+    let mut checked = 0;
+    for (n, s) in fx.samples.iter().enumerate() {
+        assert!(
+            !s.frame_jacobians.is_empty(),
+            "{robot}: fixture has frame Jacobians"
+        );
+        for fj in &s.frame_jacobians {
+            let frame = model
+                .frame_index(&fj.frame)
+                .unwrap_or_else(|| panic!("{robot}: no frame named {}", fj.frame));
+            for (r, jref, aref) in [
+                (
+                    ReferenceFrame::Local,
+                    &fj.jacobian.local,
+                    &fj.classical_acceleration.local,
+                ),
+                (
+                    ReferenceFrame::World,
+                    &fj.jacobian.world,
+                    &fj.classical_acceleration.world,
+                ),
+                (
+                    ReferenceFrame::LocalWorldAligned,
+                    &fj.jacobian.local_world_aligned,
+                    &fj.classical_acceleration.local_world_aligned,
+                ),
+            ] {
+                let ctx = format!("{robot} sample {n} frame {} {r:?}", fj.frame);
+                frame_jacobian(&model, &mut data, &s.q, frame, r, &mut jac).unwrap();
+                let jr = matrix(jref);
+                assert_close("frame Jacobian", &ctx, jac.as_slice(), jr.as_slice(), 1e-9);
+                let a = frame_classical_acceleration_bias(&model, &mut data, &s.q, &s.v, frame, r)
+                    .unwrap();
+                assert_close("classical acceleration", &ctx, a.as_slice(), aref, 1e-9);
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 3 * fx.samples.len(), "{robot}: {checked} checks");
+}
+
+#[test]
+fn ur5_frame_kinematics_match_pinocchio() {
+    check_frame_kinematics("ur5");
+}
+
+#[test]
+fn panda_frame_kinematics_match_pinocchio() {
+    check_frame_kinematics("panda");
+}
+
+#[test]
+fn baxter_frame_kinematics_match_pinocchio() {
+    check_frame_kinematics("baxter");
 }
