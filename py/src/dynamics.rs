@@ -8,8 +8,9 @@
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, TryLockError};
 
-use flex_dyn::{Data, DynError, HighOrderOptions, JointLimits, Model, samples};
+use flex_dyn::{Data, DynError, HighOrderOptions, JointLimits, Model, ReferenceFrame, samples};
 use nalgebra::{DMatrix, DVector};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
@@ -161,6 +162,35 @@ impl PyModel {
     fn limits<'py>(&self, py: Python<'py>, entry: impl Fn(&JointLimits) -> f64) -> Array<'py> {
         let v: Vec<f64> = self.model.limits().iter().map(entry).collect();
         array1(py, &v)
+    }
+
+    /// A frame given by name (`str`) or index (`int`).
+    fn frame_arg(&self, frame: &Bound<'_, PyAny>) -> PyResult<usize> {
+        if let Ok(name) = frame.cast::<PyString>() {
+            let name = name.to_str()?;
+            return self.model.frame_index(name).ok_or_else(|| {
+                PyValueError::new_err(format!("frame: no frame named `{name}` (see frame_names)"))
+            });
+        }
+        match frame.extract::<usize>() {
+            Ok(index) => Ok(index),
+            Err(_) => Err(PyTypeError::new_err(
+                "frame: expected a frame name (str) or a non-negative frame index (int)",
+            )),
+        }
+    }
+
+    /// `"local"`, `"world"` or `"local_world_aligned"` (any case), as Pinocchio's
+    /// `pin.LOCAL`, `pin.WORLD`, `pin.LOCAL_WORLD_ALIGNED`.
+    fn reference_arg(reference: &str) -> PyResult<ReferenceFrame> {
+        match reference.to_ascii_lowercase().as_str() {
+            "local" => Ok(ReferenceFrame::Local),
+            "world" => Ok(ReferenceFrame::World),
+            "local_world_aligned" => Ok(ReferenceFrame::LocalWorldAligned),
+            _ => Err(PyValueError::new_err(format!(
+                "reference: expected \"local\", \"world\" or \"local_world_aligned\", got {reference:?}"
+            ))),
+        }
     }
 
     fn invalid(what: &str, reason: &str) -> DynError {
@@ -526,6 +556,53 @@ impl PyModel {
         self.vector_result(py, n * n, args, |m, d, [q, v, tau]| {
             flex_dyn::forward_dynamics(m, d, &q, &v, &tau)
         })
+    }
+
+    /// The frame Jacobian J(q) (6, nv) of a frame (name or index), rows 0..3 linear and
+    /// 3..6 angular, in the convention `reference` ("local", "world" or
+    /// "local_world_aligned", as Pinocchio's `computeFrameJacobian`).
+    #[pyo3(signature = (q, frame, reference = "local_world_aligned"))]
+    fn frame_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        frame: &Bound<'py, PyAny>,
+        reference: &str,
+    ) -> PyResult<Matrix<'py>> {
+        let [q] = self.vectors([(q, "q")])?;
+        let frame = self.frame_arg(frame)?;
+        let reference = Self::reference_arg(reference)?;
+        let n = self.nv();
+        let v = self.run(py, n, move |m, d| {
+            let mut jac = DMatrix::zeros(6, n);
+            flex_dyn::frame_jacobian(m, d, &q, frame, reference, &mut jac)?;
+            Ok(row_major(&jac))
+        })?;
+        array2(py, 6, n, v)
+    }
+
+    /// The frame's classical acceleration at zero joint acceleration (6,), linear then
+    /// angular, in the convention `reference` (Pinocchio's `getFrameClassicalAcceleration`
+    /// after `forwardKinematics(q, v, 0)`). For "local_world_aligned" it is J̇(q, v) v of
+    /// `frame_jacobian` (the acceleration of the frame origin and the angular acceleration,
+    /// world axes); "local" is the same in the frame's axes; for "world" see
+    /// `flex_dyn::frame_classical_acceleration_bias`.
+    #[pyo3(signature = (q, v, frame, reference = "local_world_aligned"))]
+    fn frame_jacobian_dot_times_v<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        frame: &Bound<'py, PyAny>,
+        reference: &str,
+    ) -> PyResult<Array<'py>> {
+        let [q, v] = self.vectors([(q, "q"), (v, "v")])?;
+        let frame = self.frame_arg(frame)?;
+        let reference = Self::reference_arg(reference)?;
+        let a = self.run(py, self.nv(), move |m, d| {
+            flex_dyn::frame_classical_acceleration_bias(m, d, &q, &v, frame, reference)
+        })?;
+        Ok(array1(py, a.as_slice()))
     }
 
     /// World placement of every frame as a 4x4 homogeneous transform, keyed by frame name.

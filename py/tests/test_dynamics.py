@@ -102,6 +102,68 @@ def test_fixture_frames(robot: str) -> None:
             np.testing.assert_array_equal(h[3], [0.0, 0.0, 0.0, 1.0])
 
 
+def test_fixture_frame_jacobians(robot: str) -> None:
+    """frame_jacobian / frame_jacobian_dot_times_v vs Pinocchio's computeFrameJacobian and
+    getFrameClassicalAcceleration (frames matched by name)."""
+    fx = load_fixture(robot)
+    m = model_of(robot)
+    for s in fx["samples"]:
+        for fr in s["frame_jacobians"]:
+            for ref in ("local", "world", "local_world_aligned"):
+                jac = m.frame_jacobian(s["q"], fr["frame"], ref)
+                assert jac.shape == (6, m.nv)
+                assert_close(jac, fr["jacobian"][ref], TOL, f"{fr['frame']} J {ref}")
+                acc = m.frame_jacobian_dot_times_v(s["q"], s["v"], fr["frame"], reference=ref)
+                assert acc.shape == (6,)
+                expected = fr["classical_acceleration"][ref]
+                assert_close(acc, expected, TOL, f"{fr['frame']} acc {ref}")
+
+
+def test_frame_jacobian_finite_differences() -> None:
+    """J v and J̇ v (local_world_aligned) against differences of forward_kinematics."""
+    m = fj.Model.panda()
+    st = random_state(m, 11)
+    q, v = st["q"], st["v"]
+    h = 1e-3
+
+    def origin(t: float, frame: str) -> np.ndarray:
+        return m.forward_kinematics(q + t * v)[frame][:3, 3]
+
+    for k, frame in enumerate(m.frame_names):
+        # By name and by index: the same Jacobian.
+        jac = m.frame_jacobian(q, frame)
+        np.testing.assert_array_equal(jac, m.frame_jacobian(q, k, "local_world_aligned"))
+        p = [origin(t * h, frame) for t in (-2.0, -1.0, 0.0, 1.0, 2.0)]
+        velocity = (p[0] - 8 * p[1] + 8 * p[3] - p[4]) / (12 * h)
+        acceleration = (-p[0] + 16 * p[1] - 30 * p[2] + 16 * p[3] - p[4]) / (12 * h * h)
+        assert_close(jac[:3] @ v, velocity, 1e-7, f"{frame} velocity")
+        acc = m.frame_jacobian_dot_times_v(q, v, frame)
+        assert_close(acc[:3], acceleration, 1e-5, f"{frame} acceleration")
+        # LOCAL = the LWA vectors in the frame's axes.
+        rot = m.forward_kinematics(q)[frame][:3, :3]
+        local = m.frame_jacobian(q, frame, "local")
+        assert_close(local[:3], rot.T @ jac[:3], 1e-12, f"{frame} local linear")
+        assert_close(local[3:], rot.T @ jac[3:], 1e-12, f"{frame} local angular")
+
+
+def test_frame_jacobian_errors() -> None:
+    m = fj.Model.ur5()
+    q = np.zeros(m.nv)
+    with pytest.raises(ValueError, match="no frame named"):
+        m.frame_jacobian(q, "no_such_link")
+    with pytest.raises(ValueError, match="out of range"):
+        m.frame_jacobian(q, len(m.frame_names))
+    with pytest.raises(TypeError):
+        m.frame_jacobian(q, 1.5)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="reference"):
+        m.frame_jacobian(q, "tool0", "body")  # type: ignore[arg-type]
+    with pytest.raises(ValueError):
+        m.frame_jacobian(q[1:], "tool0")
+    with pytest.raises(ValueError):
+        m.frame_jacobian_dot_times_v(q, np.full(m.nv, np.nan), "tool0")
+    assert m.frame_jacobian(q, "tool0", "WORLD").shape == (6, m.nv)  # type: ignore[arg-type]
+
+
 @pytest.mark.parametrize(
     ("robot", "sample"),
     [("ur5", fj.Model.ur5), ("panda", fj.Model.panda), ("baxter", fj.Model.baxter)],

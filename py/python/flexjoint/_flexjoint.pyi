@@ -77,6 +77,8 @@ _Matrix: TypeAlias = npt.NDArray[np.float64]
 _Array: TypeAlias = npt.NDArray[np.float64]
 """A float64 array of any shape (element-wise results)."""
 _Param: TypeAlias = float | npt.ArrayLike
+# Pinocchio's pin.LOCAL, pin.WORLD, pin.LOCAL_WORLD_ALIGNED (case-insensitive at run time).
+_Reference: TypeAlias = Literal["local", "world", "local_world_aligned"]
 """A scalar (the same value on every joint/motor) or an array-like of shape (n,)."""
 _Transmission: TypeAlias = Linear | Cubic | VsaII
 """Any of the three transmission characteristics."""
@@ -292,6 +294,38 @@ class Model:
         """Forward dynamics a = M(q)⁻¹ (tau - c(q, v) - g(q)), shape (nv,).
 
         Raises ``SingularError`` if M(q) is not positive definite.
+        """
+
+    def frame_jacobian(
+        self,
+        q: npt.ArrayLike,
+        frame: str | int,
+        reference: _Reference = "local_world_aligned",
+    ) -> _Matrix:
+        """The frame Jacobian J(q), shape (6, nv): rows 0..3 linear, 3..6 angular.
+
+        ``frame`` is a frame name (see ``frame_names``) or index. ``reference`` is the
+        convention of Pinocchio's ``computeFrameJacobian``: ``"local"`` (the frame's spatial
+        velocity in the frame), ``"world"`` (at the world origin, world axes) or
+        ``"local_world_aligned"`` (velocity of the frame origin and angular velocity, world
+        axes). Columns of joints that do not move the frame are zero.
+        """
+
+    def frame_jacobian_dot_times_v(
+        self,
+        q: npt.ArrayLike,
+        v: npt.ArrayLike,
+        frame: str | int,
+        reference: _Reference = "local_world_aligned",
+    ) -> _Vector:
+        """The frame's classical acceleration at zero joint acceleration, shape (6,).
+
+        Linear then angular, as Pinocchio's ``getFrameClassicalAcceleration`` after
+        ``forwardKinematics(q, v, 0)``. For ``"local_world_aligned"`` it is J̇(q, v) v of
+        ``frame_jacobian`` (acceleration of the frame origin and angular acceleration, world
+        axes); ``"local"`` gives the same vectors in the frame's axes; ``"world"`` the
+        classical acceleration of the body point at the world origin and the angular
+        acceleration.
         """
 
     def forward_kinematics(self, q: npt.ArrayLike) -> dict[str, _Matrix]:
