@@ -3,7 +3,7 @@
 use alloc::vec;
 use alloc::vec::Vec;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Matrix6};
 
 use crate::error::{DynError, Result};
 use crate::model::Model;
@@ -62,6 +62,21 @@ pub struct Data {
     pub ddg: DVector<f64>,
     /// Gravity Jacobian ∂g/∂q of the last [`crate::gravity_jacobian`] call (`nv × nv`).
     pub dg_dq: DMatrix<f64>,
+    /// Coriolis matrix C(q, q̇) of the last [`crate::coriolis_matrix`] call (`nv × nv`).
+    pub coriolis: DMatrix<f64>,
+    /// Spatial velocity of body `i` in the world frame (set by [`crate::coriolis_matrix`]),
+    /// size `njoints`.
+    pub ov: Vec<Motion>,
+    /// Joint `i`'s motion subspace Sᵢ and its time derivative Ṡᵢ = vᵢ × Sᵢ, `os[i] = [Sᵢ, Ṡᵢ]`,
+    /// in the world frame ([`crate::coriolis_matrix`]), size `njoints`.
+    pub os: Vec<[Motion; 2]>,
+    /// Composite rigid-body inertia of the subtree of body `i`, in the world frame
+    /// ([`crate::coriolis_matrix`]), size `njoints`.
+    pub oycrb: Vec<Inertia>,
+    /// Composite body Coriolis matrix Σ_{k ⪰ i} B(Iₖ, vₖ) of the subtree of body `i` (a 6×6
+    /// map from motions to forces, (angular, linear) coordinates), in the world frame
+    /// ([`crate::coriolis_matrix`]), size `njoints`.
+    pub ob: Vec<Matrix6<f64>>,
     /// Configuration at which `li_m_i` was last computed (see `update_placements`).
     pub(crate) placements_q: Vec<f64>,
     /// Kinematics identity of the model `li_m_i` was computed for (None: not yet).
@@ -73,8 +88,8 @@ pub struct Data {
 impl Data {
     /// Allocate every buffer for `model`.
     ///
-    /// Infallible: a [`Model`] can only be built when its three dense `nv × nv` matrices
-    /// (`m`, `chol`, `dg_dq`) fit the limit of [`crate::MAX_MATRIX_BYTES`] (4 GiB each,
+    /// Infallible: a [`Model`] can only be built when its dense `nv × nv` matrices
+    /// (`m`, `chol`, `dg_dq`, `coriolis`) fit the limit of [`crate::MAX_MATRIX_BYTES`] (4 GiB each,
     /// `nv ≤ `[`crate::MAX_NV`]), checked by [`crate::ModelBuilder::build`] and the URDF
     /// loaders, so this never attempts an impossible allocation. The buffers are zeroed
     /// allocations (cheap, pages touched on first use) — fast for nv in the thousands.
@@ -104,6 +119,11 @@ impl Data {
             dg: DVector::zeros(nv),
             ddg: DVector::zeros(nv),
             dg_dq: DMatrix::zeros(nv, nv),
+            coriolis: DMatrix::zeros(nv, nv),
+            ov: vec![Motion::ZERO; nj],
+            os: vec![[Motion::ZERO; 2]; nj],
+            oycrb: vec![Inertia::ZERO; nj],
+            ob: vec![Matrix6::zeros(); nj],
             placements_q: vec![0.0; nv],
             placements_model: None,
             unit: DVector::zeros(nv),

@@ -5,6 +5,8 @@
 //!
 //! - [`rnea`] — inverse dynamics τ = M(q)q̈ + c(q, q̇) + g(q);
 //! - [`gravity`], [`nonlinear_effects`], [`coriolis`];
+//! - [`coriolis_matrix`] — C(q, q̇) with c = C q̇ and Ṁ − 2C skew-symmetric (Pinocchio's
+//!   `computeCoriolisMatrix`);
 //! - [`crba`] (mass matrix), [`cholesky`] (in place) and [`mass_solve_in_place`];
 //! - [`forward_dynamics`] q̈ = M⁻¹(τ − c − g) and [`forward_kinematics`];
 //! - [`rnea_derivatives`] — τ, τ̇, τ̈ along a motion with known q … q⁽⁴⁾ in one O(n) pass;
@@ -33,6 +35,7 @@
 extern crate alloc;
 
 mod algorithms;
+mod coriolis;
 mod data;
 pub mod error;
 mod high_order;
@@ -46,6 +49,7 @@ pub use algorithms::{
     cholesky, cholesky_in_place, cholesky_solve_in_place, coriolis, crba, forward_dynamics,
     forward_kinematics, gravity, mass_solve_in_place, nonlinear_effects, rnea,
 };
+pub use coriolis::coriolis_matrix;
 pub use data::Data;
 pub use error::{Cause, DynError, Result};
 pub use high_order::{
