@@ -18,7 +18,8 @@ holding the model summary and 12 random states with:
   ``q(t) = q + v t + a t^2/2 + jerk t^3/6 + snap t^4/24``;
 * the same for gravity: ``dg_dq`` (analytic), ``dg = dg_dq @ v`` and ``ddg``
   (6th-order central difference of the analytic ``dg(t) = dg_dq(q(t)) qdot(t)``);
-* the world placement of every joint frame (``data.oMi``).
+* the world placement of every joint frame (``data.oMi``);
+* the Coriolis matrix ``C`` (``pin.computeCoriolisMatrix``, C v = nle - g).
 
 Robots: Panda (arm + two independent finger joints, nv = 9), UR5 (nv = 6) and
 Baxter (a fixed-base *tree*: head + two arms + grippers, nv = 19).  All are
@@ -208,6 +209,17 @@ def vec(x) -> list:
     return [float(y) for y in np.asarray(x).ravel()]
 
 
+def coriolis_fields(model, data, q, v) -> dict:
+    """The Coriolis matrix ``C`` (``pin.computeCoriolisMatrix``) at (q, v), checked against
+    C v = nle - g.  Draws nothing from the RNG, so the other fields are unchanged."""
+    C = np.array(pin.computeCoriolisMatrix(model, data, q, v), copy=True)
+    c = np.array(pin.nonLinearEffects(model, data, q, v), copy=True)
+    c -= np.array(pin.computeGeneralizedGravity(model, data, q), copy=True)
+    assert C.shape == (model.nv, model.nv)
+    assert np.max(np.abs(C @ v - c)) < 1e-10 * max(1.0, np.max(np.abs(c))), "C v != nle - g"
+    return {"C": rows(C)}
+
+
 def make_sample(model, data, rng, h):
     nv = model.nv
     q = uniform_q(rng, model)
@@ -288,6 +300,7 @@ def make_sample(model, data, rng, h):
         "ddg_err_estimate": float(np.max(np.abs(ddg - ddg4))),
         "frames": frames,
     }
+    sample.update(coriolis_fields(model, data, q, v))
     extra = {  # 6th-order truncation estimate via the 2h step, for the summary only
         "ddtau_rich": float(np.max(np.abs(ddtau_h2 - ddtau))) / 63.0,
         "ddg_rich": float(np.max(np.abs(ddg_h2 - ddg))) / 63.0,

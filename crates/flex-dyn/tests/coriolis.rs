@@ -14,6 +14,7 @@ use flex_dyn::{
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
 
 /// Every bundled model, a long chain and seeded random trees with prismatic joints.
 fn robots() -> Vec<Model> {
@@ -164,5 +165,42 @@ fn bad_inputs_are_errors() {
     match coriolis_matrix(&model, &mut data, &z, &huge) {
         Ok(c) => assert!(c.iter().all(|x| x.is_finite())),
         Err(e) => assert!(matches!(e, DynError::NonFinite { .. }), "{e:?}"),
+    }
+}
+
+#[derive(Deserialize)]
+struct Sample {
+    q: Vec<f64>,
+    v: Vec<f64>,
+    #[serde(rename = "C")]
+    c: Vec<Vec<f64>>,
+}
+
+#[derive(Deserialize)]
+struct Fixture {
+    robot: String,
+    urdf: String,
+    samples: Vec<Sample>,
+}
+
+/// Against `pin.computeCoriolisMatrix` (pin 4.1.0), fixtures of `scripts/gen_fixtures.py`.
+#[test]
+fn matches_pinocchio_compute_coriolis_matrix() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    for robot in ["panda", "ur5", "baxter"] {
+        let path = root.join(format!("assets/fixtures/pinocchio_{robot}.json"));
+        let text = std::fs::read_to_string(&path).expect("fixture present");
+        let fx: Fixture = serde_json::from_str(&text).expect("fixture parses");
+        assert_eq!(fx.robot, robot);
+        let model = Model::from_urdf_file(root.join(&fx.urdf)).expect("URDF loads");
+        let mut data = Data::new(&model);
+        assert!(fx.samples.len() >= 10, "{robot}: samples");
+        for s in &fx.samples {
+            let n = s.c.len();
+            let reference = DMatrix::from_fn(n, n, |i, j| s.c[i][j]);
+            let ours = coriolis_matrix(&model, &mut data, &s.q, &s.v).unwrap();
+            let err = rel(ours, &reference, reference.amax());
+            assert!(err < 1e-9, "{robot}: C differs from Pinocchio by {err:e}");
+        }
     }
 }
