@@ -512,6 +512,19 @@ impl PyModel {
         })
     }
 
+    /// The Coriolis matrix C(q, v) (nv, nv) of Pinocchio's computeCoriolisMatrix:
+    /// C v = c(q, v) (nonlinear effects minus gravity) and dM/dt - 2C skew-symmetric.
+    fn coriolis_matrix<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+    ) -> PyResult<Matrix<'py>> {
+        self.matrix_result(py, [(q, "q"), (v, "v")], |m, d, [q, v]| {
+            flex_dyn::coriolis_matrix(m, d, &q, &v)
+        })
+    }
+
     /// Forward dynamics a = M(q)^-1 (tau - c(q, v) - g(q)).
     /// Raises SingularError if M(q) is not positive definite.
     fn forward_dynamics<'py>(

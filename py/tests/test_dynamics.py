@@ -186,6 +186,20 @@ def test_identities(robot: str) -> None:
         assert_close(J[:, j], fd, 1e-6, f"dg/dq[:, {j}]")
 
 
+def test_coriolis_matrix(robot: str) -> None:
+    """C v = nonlinear effects - gravity; Mdot = C + C^T (central differences of M)."""
+    m = model_of(robot)
+    n = m.nv
+    st = random_state(m, 11)
+    q, v = st["q"], st["v"]
+    C = m.coriolis_matrix(q, v)
+    assert C.shape == (n, n)
+    assert_close(C @ v, m.nonlinear_effects(q, v) - m.gravity(q), TOL, "C v")
+    h = 1e-5
+    mdot = (m.mass_matrix(q + h * v) - m.mass_matrix(q - h * v)) / (2 * h)
+    assert_close(C + C.T, mdot, 1e-6, "C + Cᵀ")
+
+
 def test_row_major_matrices() -> None:
     """Non-symmetric results (L, dg/dq) are returned in (row, column) order."""
     m = fj.Model.ur5()
@@ -334,6 +348,7 @@ def test_outputs_are_new_arrays() -> None:
         ("cholesky", 1, ["q"]),
         ("nonlinear_effects", 2, ["q", "v"]),
         ("coriolis", 2, ["q", "v"]),
+        ("coriolis_matrix", 2, ["q", "v"]),
         ("forward_dynamics", 3, ["q", "v", "tau"]),
         ("forward_kinematics", 1, ["q"]),
     ],

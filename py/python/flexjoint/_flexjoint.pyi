@@ -286,6 +286,11 @@ class Model:
     def coriolis(self, q: npt.ArrayLike, v: npt.ArrayLike) -> _Vector:
         """Coriolis and centrifugal torques c(q, v) (no gravity), shape (nv,)."""
 
+    def coriolis_matrix(self, q: npt.ArrayLike, v: npt.ArrayLike) -> _Matrix:
+        """The Coriolis matrix C(q, v) of Pinocchio's computeCoriolisMatrix, shape
+        (nv, nv): C v = c(q, v) (nonlinear effects minus gravity) and dM/dt - 2C
+        skew-symmetric."""
+
     def forward_dynamics(
         self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike
     ) -> _Vector:
