@@ -13,7 +13,8 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use flex_dyn::samples::{self, SampleRng};
 use flex_dyn::{
-    Data, Model, cholesky, crba, forward_dynamics, gravity_derivatives, rnea, rnea_derivatives,
+    Data, Model, cholesky, coriolis_matrix, crba, forward_dynamics, gravity_derivatives, rnea,
+    rnea_derivatives,
 };
 
 struct States {
@@ -75,6 +76,21 @@ fn bench_crba(c: &mut Criterion) {
             })
         });
     }
+    group.finish();
+}
+
+fn bench_coriolis_matrix(c: &mut Criterion) {
+    let mut group = c.benchmark_group("coriolis_matrix");
+    let model = samples::panda().unwrap();
+    let st = states(&model);
+    let mut data = Data::new(&model);
+    let mut k = 0usize;
+    group.bench_function("panda", |b| {
+        b.iter(|| {
+            k = (k + 1) & 63;
+            black_box(coriolis_matrix(&model, &mut data, &st.q[k], &st.v[k]).unwrap());
+        })
+    });
     group.finish();
 }
 
@@ -212,6 +228,7 @@ criterion_group!(
     benches,
     bench_rnea,
     bench_crba,
+    bench_coriolis_matrix,
     bench_forward_dynamics,
     bench_high_order,
     bench_urdf_load
