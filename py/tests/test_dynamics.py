@@ -68,6 +68,7 @@ def test_fixture_samples(robot: str) -> None:
         assert_close(m.mass_matrix(q), s["M"], TOL, f"{w} M")
         assert_close(m.forward_dynamics(q, v, s["tau_in"]), s["ddq"], TOL, f"{w} ddq")
         assert_close(m.gravity_jacobian(q), s["dg_dq"], TOL, f"{w} dg_dq")
+        assert_close(m.coriolis_matrix(q, v), s["C"], TOL, f"{w} C (computeCoriolisMatrix)")
 
         tau, dtau, ddtau = m.rnea_derivatives(q, v, a, jerk, snap)
         assert_close(tau, s["tau"], TOL, f"{w} tau (high order)")
