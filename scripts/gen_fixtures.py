@@ -24,6 +24,7 @@ holding the model summary and 12 random states with:
   acceleration (``getFrameClassicalAcceleration`` after
   ``forwardKinematics(q, v, 0)``) in the LOCAL, WORLD and LOCAL_WORLD_ALIGNED
   conventions.
+* the Coriolis matrix ``C`` (``pin.computeCoriolisMatrix``, C v = nle - g).
 
 Robots: Panda (arm + two independent finger joints, nv = 9), UR5 (nv = 6) and
 Baxter (a fixed-base *tree*: head + two arms + grippers, nv = 19).  All are
@@ -256,6 +257,15 @@ def frame_kinematics(model, data, q, v):
             entry["classical_acceleration"][key] = vec(acc.vector)
         out.append(entry)
     return out
+def coriolis_fields(model, data, q, v) -> dict:
+    """The Coriolis matrix ``C`` (``pin.computeCoriolisMatrix``) at (q, v), checked against
+    C v = nle - g.  Draws nothing from the RNG, so the other fields are unchanged."""
+    C = np.array(pin.computeCoriolisMatrix(model, data, q, v), copy=True)
+    c = np.array(pin.nonLinearEffects(model, data, q, v), copy=True)
+    c -= np.array(pin.computeGeneralizedGravity(model, data, q), copy=True)
+    assert C.shape == (model.nv, model.nv)
+    assert np.max(np.abs(C @ v - c)) < 1e-10 * max(1.0, np.max(np.abs(c))), "C v != nle - g"
+    return {"C": rows(C)}
 
 
 def make_sample(model, data, rng, h):
@@ -341,6 +351,7 @@ def make_sample(model, data, rng, h):
         "frames": frames,
         "frame_jacobians": frame_jacobians,
     }
+    sample.update(coriolis_fields(model, data, q, v))
     extra = {  # 6th-order truncation estimate via the 2h step, for the summary only
         "ddtau_rich": float(np.max(np.abs(ddtau_h2 - ddtau))) / 63.0,
         "ddg_rich": float(np.max(np.abs(ddg_h2 - ddg))) / 63.0,
