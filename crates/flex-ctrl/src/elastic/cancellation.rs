@@ -93,12 +93,9 @@ impl GravityCancellation {
                 ),
             )
         {
+            // (D_θ + D)K⁻¹ġ: with D = 0 exactly the D_θK⁻¹ġ of (13).
             let (dth, ds) = dth;
-            *out = if *ds == 0.0 {
-                g + dth / k * dg + b / k * ddg
-            } else {
-                g + (dth + ds) / k * dg + b / k * ddg
-            };
+            *out = g + (dth + ds) / k * dg + b / k * ddg;
         }
         check_output("gravity-cancelling torque", &self.tau_g)
     }
