@@ -15,7 +15,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use flex_dyn::samples::{self, SampleRng};
 use flex_dyn::{
     Data, Model, ReferenceFrame, cholesky, coriolis_matrix, crba, forward_dynamics, frame_jacobian,
-    gravity_derivatives, rnea, rnea_derivatives,
+    gravity_derivatives, gravity_jacobian, rnea, rnea_derivatives,
 };
 
 struct States {
@@ -213,6 +213,44 @@ fn bench_high_order(c: &mut Criterion) {
             })
         });
     }
+    group.finish();
+
+    // ∂g/∂q by the recursive pass, and the former way (nv gravity passes, column j = ġ at
+    // q̇ = e_j) for the before/after ratio.
+    let mut group = c.benchmark_group("gravity_jacobian");
+    for (name, model) in robots().into_iter().take(2) {
+        let st = states(&model);
+        let mut data = Data::new(&model);
+        let mut k = 0usize;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) & 63;
+                black_box(gravity_jacobian(&model, &mut data, &st.q[k]).unwrap());
+            })
+        });
+    }
+    group.finish();
+    let mut group = c.benchmark_group("gravity_jacobian_by_passes");
+    let model = samples::panda().unwrap();
+    let n = model.nv();
+    let st = states(&model);
+    let mut data = Data::new(&model);
+    let mut jac = nalgebra::DMatrix::zeros(n, n);
+    let (mut unit, zero) = (vec![0.0; n], vec![0.0; n]);
+    let mut k = 0usize;
+    group.bench_function("panda", |b| {
+        b.iter(|| {
+            k = (k + 1) & 63;
+            for j in 0..n {
+                unit.fill(0.0);
+                unit[j] = 1.0;
+                let (_, dg, _) =
+                    gravity_derivatives(&model, &mut data, &st.q[k], &unit, &zero).unwrap();
+                jac.set_column(j, dg);
+            }
+            black_box(&jac);
+        })
+    });
     group.finish();
 }
 

@@ -68,10 +68,11 @@ pub struct Data {
     /// size `njoints`.
     pub ov: Vec<Motion>,
     /// Joint `i`'s motion subspace Sᵢ and its time derivative Ṡᵢ = vᵢ × Sᵢ, `os[i] = [Sᵢ, Ṡᵢ]`,
-    /// in the world frame ([`crate::coriolis_matrix`]), size `njoints`.
+    /// in the world frame ([`crate::coriolis_matrix`]), size `njoints`; [`crate::gravity_jacobian`]
+    /// writes `[Sᵢ, Sᵢ × a_g]` here (a_g = −g the root acceleration).
     pub os: Vec<[Motion; 2]>,
     /// Composite rigid-body inertia of the subtree of body `i`, in the world frame
-    /// ([`crate::coriolis_matrix`]), size `njoints`.
+    /// ([`crate::coriolis_matrix`], [`crate::gravity_jacobian`]), size `njoints`.
     pub oycrb: Vec<Inertia>,
     /// Composite body Coriolis matrix Σ_{k ⪰ i} B(Iₖ, vₖ) of the subtree of body `i` (a 6×6
     /// map from motions to forces, (angular, linear) coordinates), in the world frame
@@ -83,14 +84,13 @@ pub struct Data {
     /// of [`crate::coriolis_matrix`]).
     pub coriolis_t_v: DVector<f64>,
     /// Spatial momentum Hᵢ and weight Gᵢ (the force of the root acceleration −g) of the subtree
-    /// of body `i`, `hg[i] = [Hᵢ, Gᵢ]`, in frame `i` ([`crate::momentum_terms`]), size `njoints`.
+    /// of body `i`, `hg[i] = [Hᵢ, Gᵢ]`, in frame `i` ([`crate::momentum_terms`]), size `njoints`;
+    /// [`crate::gravity_jacobian`] writes `[Iᶜᵢ Sᵢ, Sᵢ ×* Iᶜᵢ a_g − Iᶜᵢ (Sᵢ × a_g)]` here, world frame.
     pub hg: Vec<[Force; 2]>,
     /// Configuration at which `li_m_i` was last computed (see `update_placements`).
     pub(crate) placements_q: Vec<f64>,
     /// Kinematics identity of the model `li_m_i` was computed for (None: not yet).
     pub(crate) placements_model: Option<u64>,
-    /// Scratch unit vector (size `nv`).
-    pub(crate) unit: DVector<f64>,
     /// Scratch joint indices (size `njoints`): a support path, leaf to root
     /// ([`crate::frame_jacobian`]).
     pub(crate) path: Vec<usize>,
@@ -140,7 +140,6 @@ impl Data {
             hg: vec![[Force::ZERO; 2]; nj],
             placements_q: vec![0.0; nv],
             placements_model: None,
-            unit: DVector::zeros(nv),
             path: vec![0; nj],
         }
     }

@@ -27,7 +27,7 @@
 //! `f_λ⁽ᵏ⁾ += X*·Fₖ`, `F₀ = f`, `F₁ = f′ + q̇ Ŝ*f`, `F₂ = f″ + 2q̇ Ŝ*f′ + q̈ Ŝ*f + q̇² Ŝ*²f`,
 //! and `τᵢ⁽ᵏ⁾ = Sᵢᵀ fᵢ⁽ᵏ⁾`.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 
 use crate::algorithms::{at, at_mut, project, root_acceleration, subspace, update_placements};
 use crate::data::{Data, check_out, check_vec};
@@ -513,35 +513,4 @@ fn gravity_chain<const N: usize>(
         }
     }
     Ok(())
-}
-
-/// The gravity Jacobian ∂g/∂q (nv × nv), column j being ġ at q̇ = e_j (nv O(n) passes).
-/// Writes `data.dg_dq` (and `data.g`, `data.dg`).
-pub fn gravity_jacobian<'d>(
-    model: &Model,
-    data: &'d mut Data,
-    q: &[f64],
-) -> Result<&'d DMatrix<f64>> {
-    data.check(model)?;
-    let nv = model.nv();
-    check_vec("q", q, nv)?;
-    update_placements(model, data, q);
-    let mut unit = core::mem::take(&mut data.unit);
-    let mut result = Ok(());
-    for j in 0..nv {
-        unit.fill(0.0);
-        if let Some(u) = unit.get_mut(j) {
-            *u = 1.0;
-        }
-        result = gravity_chain::<2>(model, data, unit.as_slice(), None);
-        if result.is_err() {
-            break;
-        }
-        let dg = &data.dg;
-        data.dg_dq.set_column(j, dg);
-    }
-    data.unit = unit;
-    result?;
-    check_out("dg_dq (gravity_jacobian result)", data.dg_dq.as_slice())?;
-    Ok(&data.dg_dq)
 }

@@ -42,6 +42,7 @@ mod algorithms;
 mod coriolis;
 mod data;
 pub mod error;
+mod gravity_jacobian;
 mod high_order;
 mod kinematics;
 mod model;
@@ -58,8 +59,9 @@ pub use algorithms::{
 pub use coriolis::coriolis_matrix;
 pub use data::Data;
 pub use error::{Cause, DynError, Result};
+pub use gravity_jacobian::gravity_jacobian;
 pub use high_order::{
-    HighOrderOptions, TorqueDerivatives, gravity_derivatives, gravity_jacobian, rnea_derivatives,
+    HighOrderOptions, TorqueDerivatives, gravity_derivatives, rnea_derivatives,
     rnea_derivatives_with, rnea_first_derivative,
 };
 pub use kinematics::{ReferenceFrame, frame_classical_acceleration_bias, frame_jacobian};

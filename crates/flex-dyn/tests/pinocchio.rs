@@ -178,6 +178,14 @@ fn check_robot(robot: &str) {
         let jac = gravity_jacobian(&model, &mut data, &s.q).unwrap().clone();
         let jref = matrix(&s.dg_dq);
         assert_close("dg/dq", &ctx, jac.as_slice(), jref.as_slice(), 1e-9);
+        // The recursive pass yields g as well.
+        assert_close(
+            "gravity (jacobian pass)",
+            &ctx,
+            data.g.as_slice(),
+            &s.g,
+            1e-9,
+        );
     }
 }
 
