@@ -252,6 +252,29 @@ impl Default for QuasiStaticOptions {
     }
 }
 
+/// `residual` = g + K(x − θ); returns its max norm.
+fn residual_of(
+    residual: &mut DVector<f64>,
+    g: &DVector<f64>,
+    k: &DVector<f64>,
+    x: &DVector<f64>,
+    theta: &[f64],
+) -> f64 {
+    let mut norm = 0.0f64;
+    for ((((r, g), k), x), th) in residual
+        .as_mut_slice()
+        .iter_mut()
+        .zip(g.as_slice().iter())
+        .zip(k.as_slice().iter())
+        .zip(x.as_slice().iter())
+        .zip(theta)
+    {
+        *r = g + k * (x - th);
+        norm = norm.max(r.abs());
+    }
+    norm
+}
+
 /// The quasi-static link estimate q̄(θ) of the 001 slides: the solution of
 /// g(q̄) + K(q̄ − θ) = 0 (the solver of [`PdQuasiStatic`], shared with the Cartesian
 /// compliance law). Allocation free after construction.
@@ -315,20 +338,32 @@ impl QuasiStaticSolver {
     fn residual_at(&mut self, x_is_trial: bool, theta: &[f64]) -> Result<f64> {
         let x = if x_is_trial { &self.trial } else { &self.q_bar };
         let g = gravity(&self.model, &mut self.data, x.as_slice())?;
-        let mut norm = 0.0f64;
-        for ((((r, g), k), x), th) in self
-            .residual
-            .as_mut_slice()
-            .iter_mut()
-            .zip(g.as_slice().iter())
-            .zip(self.k.as_slice().iter())
-            .zip(x.as_slice().iter())
-            .zip(theta)
-        {
-            *r = g + k * (x - th);
-            norm = norm.max(r.abs());
+        Ok(residual_of(&mut self.residual, g, &self.k, x, theta))
+    }
+
+    /// The Newton matrix ∂g/∂q + K at `q_bar` into `jac`, and (from the same recursive pass,
+    /// which yields g as well) the residual there; returns its norm.
+    fn jacobian_and_residual(&mut self, theta: &[f64]) -> Result<f64> {
+        let jac = gravity_jacobian(&self.model, &mut self.data, self.q_bar.as_slice())?;
+        self.jac.copy_from(jac);
+        for (i, k) in self.k.as_slice().iter().enumerate() {
+            if let Some(d) = self.jac.get_mut((i, i)) {
+                *d += k;
+            }
         }
-        Ok(norm)
+        Ok(residual_of(
+            &mut self.residual,
+            &self.data.g,
+            &self.k,
+            &self.q_bar,
+            theta,
+        ))
+    }
+
+    /// g(q̄) at the last solution (valid after a successful [`Self::solve`]: the residual of
+    /// the accepted iterate was evaluated there, so no further gravity pass is needed).
+    pub(crate) fn gravity_at_solution(&self) -> &DVector<f64> {
+        &self.data.g
     }
 
     /// Solve g(q̄) + K(q̄ − θ) = 0 for q̄; returns the iteration count. Newton starts from the
@@ -426,7 +461,10 @@ impl QuasiStaticSolver {
             .zip(self.k.as_slice().iter())
             .fold(1.0f64, |m, (t, k)| m.max((t * k).abs()));
         let tol = self.options.tolerance * scale;
-        let mut norm = self.residual_at(false, theta)?;
+        // The first residual comes with the Newton matrix (one recursive pass gives both);
+        // after an accepted step the matrix is recomputed at the new q̄.
+        let mut norm = self.jacobian_and_residual(theta)?;
+        let mut have_jacobian = true;
         let mut it = 0;
         while norm > tol {
             if it >= self.options.max_iterations {
@@ -438,13 +476,11 @@ impl QuasiStaticSolver {
                 });
             }
             it += 1;
-            let jac = gravity_jacobian(&self.model, &mut self.data, self.q_bar.as_slice())?;
-            self.jac.copy_from(jac);
-            for (i, k) in self.k.as_slice().iter().enumerate() {
-                if let Some(d) = self.jac.get_mut((i, i)) {
-                    *d += k;
-                }
+            if !have_jacobian {
+                // At the accepted q̄: its residual again (equal to rounding), and the matrix.
+                self.jacobian_and_residual(theta)?;
             }
+            have_jacobian = false;
             self.step_from_residual();
             self.shifted.copy_from(&self.jac);
             // Newton only where ∂g/∂q + K is positive definite (near a stable quasi-static
@@ -560,12 +596,7 @@ impl PdQuasiStatic {
     pub fn compute(&mut self, s: &ElasticState<'_>) -> Result<&DVector<f64>> {
         s.check(self.solver.q_bar.len())?;
         self.solver.solve(s.theta)?;
-        let g = gravity(
-            &self.core.model,
-            &mut self.core.data,
-            self.solver.q_bar.as_slice(),
-        )?;
-        self.comp.copy_from(g);
+        self.comp.copy_from(self.solver.gravity_at_solution());
         self.core.pd(s, true, Comp::Vector(&self.comp))?;
         Ok(&self.core.tau)
     }
