@@ -12,6 +12,9 @@
 //! the output (with the same-shape Pinocchio figures of `tools/pinocchio-bench/run`) into the
 //! README's worst-case table.
 
+// The states are indexed by k & 63 (64 of them): in range by construction.
+#![allow(clippy::indexing_slicing)]
+
 use std::hint::black_box;
 use std::time::Instant;
 
