@@ -3,6 +3,7 @@
 
 usage: python3 scripts/latency_table.py [--criterion target/criterion] [--readme README.md]
                                         [--machine "text"] [--pinocchio FILE]
+                                        [--worst-case FILE]
 
 Reads the median (`median.point_estimate`, ns) of every benchmark in
 target/criterion/<group>/<robot>/new/estimates.json, writes a markdown table (robot ×
@@ -13,6 +14,12 @@ Pinocchio's `native` medians (RNEA, CRBA + Cholesky, frame Jacobian, Coriolis ma
 extra rows, measured on the same machine; a criterion group of the same name as a Pinocchio
 entry (`rnea`, `crba_cholesky`, `frame_jacobian`, `coriolis_matrix`) gets its ratio to it.
 Ratios to `rnea` of the same robot are given for the algorithms that have a target.
+
+--worst-case takes the output of `cargo run --release --example latency` saved to a file
+(lines `latency NAME calls N p50 X p99 X p99.9 X p99.99 X max X ns ...`) and writes the
+worst-case table (with the same-shape `latency pinocchio_rnea` line of the --pinocchio file's
+native build, when present) between `<!-- worst-case-table:begin -->` and
+`<!-- worst-case-table:end -->`.
 """
 import argparse
 import json
@@ -103,12 +110,65 @@ def table(med: dict, pin: dict, machine: str) -> str:
     )
 
 
+LAT = re.compile(
+    r"latency\s+(\S+)\s+calls\s+(\d+)\s+p50\s+(\d+)\s+p99\s+(\d+)\s+p99\.9\s+(\d+)\s+p99\.99\s+(\d+)\s+max\s+(\d+)"
+)
+
+
+def latency_lines(path: pathlib.Path, native_only: bool = False) -> list:
+    """(name, calls, p50, p99, p99.9, p99.99, max) of every `latency` line (of the `-- native`
+    sections only, with native_only, for the Pinocchio file)."""
+    out, build, robot = [], None, None
+    for line in path.read_text().splitlines():
+        if line.startswith("== "):
+            robot = line[3:].strip().removesuffix(".urdf")
+        elif line.startswith("-- "):
+            build = line[3:].strip()
+        m = LAT.match(line.strip())
+        if m and (not native_only or build == "native"):
+            name = m.group(1)
+            if native_only:
+                name = f"{name}/{robot}"
+            out.append((name, *(int(x) for x in m.groups()[1:])))
+    return out
+
+
+def worst_case_table(rows: list, pin_rows: list, machine: str) -> str:
+    head = [
+        "| call | calls | p50 | p99 | p99.9 | p99.99 | max | p99.99 / p50 | loop rate at p99.99 |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, calls, p50, p99, p999, p9999, mx in rows + pin_rows:
+        label = f"Pinocchio `{name.removeprefix('pinocchio_')}` (C++, -march=native)" if name.startswith("pinocchio_") else f"`{name}`"
+        rate = f"{1e6 / p9999:,.0f} kHz" if p9999 > 0 else ""
+        head.append(
+            f"| {label} | {calls:,} | {p50:,} | {p99:,} | {p999:,} | {p9999:,} | {mx:,} | {p9999 / max(p50, 1):.2f} | {rate} |"
+        )
+    return (
+        f"Measured on {machine}. Nanoseconds per single call, the two clock reads around it "
+        "included (the `timer` rows: an empty call).\n\n" + "\n".join(head) + "\n"
+    )
+
+
+def replace_between(readme: pathlib.Path, name: str, text: str) -> bool:
+    src = readme.read_text()
+    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+    if begin not in src or end not in src:
+        print(f"{readme} has no {name} markers", file=sys.stderr)
+        return False
+    head, rest = src.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    readme.write_text(head + begin + "\n" + text + end + tail)
+    return True
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--criterion", default="target/criterion")
     ap.add_argument("--readme")
     ap.add_argument("--machine", default="this machine")
     ap.add_argument("--pinocchio")
+    ap.add_argument("--worst-case")
     a = ap.parse_args()
     med = read(pathlib.Path(a.criterion))
     if not med:
@@ -116,17 +176,19 @@ def main() -> int:
         return 1
     pin = pinocchio(pathlib.Path(a.pinocchio)) if a.pinocchio else {}
     text = table(med, pin, a.machine)
-    if a.readme:
-        readme = pathlib.Path(a.readme)
-        src = readme.read_text()
-        begin, end = "<!-- latency-table:begin -->", "<!-- latency-table:end -->"
-        if begin not in src or end not in src:
-            print(f"{a.readme} has no latency-table markers", file=sys.stderr)
-            return 1
-        head, rest = src.split(begin, 1)
-        _, tail = rest.split(end, 1)
-        readme.write_text(head + begin + "\n" + text + end + tail)
+    if a.readme and not replace_between(pathlib.Path(a.readme), "latency-table", text):
+        return 1
     print(text)
+    if a.worst_case:
+        rows = latency_lines(pathlib.Path(a.worst_case))
+        if not rows:
+            print(f"no `latency` lines in {a.worst_case}", file=sys.stderr)
+            return 1
+        pin_rows = latency_lines(pathlib.Path(a.pinocchio), native_only=True) if a.pinocchio else []
+        wc = worst_case_table(rows, pin_rows, a.machine)
+        if a.readme and not replace_between(pathlib.Path(a.readme), "worst-case-table", wc):
+            return 1
+        print(wc)
     return 0
 
 

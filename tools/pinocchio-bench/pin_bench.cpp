@@ -21,6 +21,7 @@
 #include <pinocchio/algorithm/frames.hpp>
 #include <string>
 #include <chrono>
+#include <cmath>
 #include <algorithm>
 #include <cstdio>
 #include <vector>
@@ -92,5 +93,31 @@ int main(int argc, char** argv) {
   printf("pinocchio_rnea_ns %.1f\npinocchio_gravity_ns %.1f\npinocchio_crba_ns %.1f\npinocchio_crba_cholesky_ns %.1f\npinocchio_rnea_derivatives_ns %.1f\n", t_rnea, t_grav, t_crba, t_chol, t_drnea);
   printf("pinocchio_aba_ns %.1f\npinocchio_joint_jacobian_ns %.1f\npinocchio_coriolis_matrix_ns %.1f\n", t_aba, t_jac, t_cor);
   printf("pinocchio_frame_jacobian_ns %.1f\npinocchio_frame_jacobian_local_ns %.1f\n", t_fjac, t_fjac_local);
+  // Worst-case latency, the shape of flexjoint's examples/latency.rs: a warm-up of a tenth of
+  // the calls (at least 1e4), then 1e6 single calls each timed with two clock reads
+  // (their own cost is the `timer` line), nearest-rank quantiles.
+  {
+    const int calls = 1000000;
+    std::vector<long long> s; s.reserve(calls);
+    auto report = [&](const char* name) {
+      std::sort(s.begin(), s.end());
+      auto qn = [&](double p) { size_t r = (size_t)std::ceil(p * s.size()); if (r < 1) r = 1; return s[r - 1]; };
+      printf("latency %-34s calls %8zu p50 %6lld p99 %6lld p99.9 %6lld p99.99 %6lld max %8lld ns\n", name,
+             s.size(), qn(0.5), qn(0.99), qn(0.999), qn(0.9999), s.back());
+    };
+    auto timed = [&](const char* name, auto f) {
+      for (int i = 0; i < std::max(calls / 10, 10000); ++i) f(i & 63);
+      s.clear();
+      for (int i = 0; i < calls; ++i) {
+        auto t0 = std::chrono::steady_clock::now();
+        f(i & 63);
+        auto t1 = std::chrono::steady_clock::now();
+        s.push_back(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count());
+      }
+      report(name);
+    };
+    timed("pinocchio_timer", [&](int) {});
+    timed("pinocchio_rnea", [&](int i) { rnea(model, data, qs[i % N], vs[i % N], as[i % N]); sink += data.tau[0]; });
+  }
   return sink == 12345.0;
 }
