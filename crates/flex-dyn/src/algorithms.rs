@@ -396,9 +396,31 @@ pub fn mass_solve_in_place(model: &Model, data: &Data, b: &mut [f64]) -> Result<
     check_out("x (mass_solve_in_place result)", b)
 }
 
-/// Forward dynamics q̈ = M(q)⁻¹(τ − c(q, q̇) − g(q)) (for the simulator), via RNEA, CRBA and
-/// an in-place Cholesky solve. Writes `data.ddq` (and the RNEA/CRBA buffers).
+/// Forward dynamics q̈ = M(q)⁻¹(τ − c(q, q̇) − g(q)) (for the simulator), by the O(n)
+/// articulated-body algorithm [`crate::aba`] (Featherstone, RBDA Table 7.1).
+///
+/// Writes `data.ddq`, `data.v` and `data.a`; it does **not** write the mass matrix
+/// `data.m`, its factor `data.chol` (so [`mass_solve_in_place`] needs [`crba`] and
+/// [`cholesky`] first) or `data.tau`. [`forward_dynamics_crba`] computes the same q̈ through
+/// M(q) and leaves those buffers set.
+///
+/// # Errors
+/// As [`crate::aba`]: `Singular { what: "mass matrix" }` if M(q) is not positive definite.
 pub fn forward_dynamics<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+) -> Result<&'d DVector<f64>> {
+    crate::aba::aba(model, data, q, v, tau)
+}
+
+/// Forward dynamics q̈ = M(q)⁻¹(τ − c(q, q̇) − g(q)) via RNEA, CRBA and an in-place Cholesky
+/// solve (the result of [`forward_dynamics`], to rounding). Writes `data.ddq` and leaves
+/// c + g in `data.tau`, M(q) in `data.m` and its Cholesky factor in `data.chol` (ready for
+/// [`mass_solve_in_place`]).
+pub fn forward_dynamics_crba<'d>(
     model: &Model,
     data: &'d mut Data,
     q: &[f64],

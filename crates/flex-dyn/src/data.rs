@@ -5,6 +5,7 @@ use alloc::vec::Vec;
 
 use nalgebra::{DMatrix, DVector, Matrix6};
 
+use crate::aba::AbaJoint;
 use crate::error::{DynError, Result};
 use crate::model::Model;
 use crate::spatial::{Force, Inertia, Motion, Se3, Vec3};
@@ -85,6 +86,10 @@ pub struct Data {
     /// Spatial momentum Hᵢ and weight Gᵢ (the force of the root acceleration −g) of the subtree
     /// of body `i`, `hg[i] = [Hᵢ, Gᵢ]`, in frame `i` ([`crate::momentum_terms`]), size `njoints`.
     pub hg: Vec<[Force; 2]>,
+    /// Per-joint quantities of the articulated-body algorithm ([`crate::aba`]), size
+    /// `njoints`, all in joint frame `i`: the articulated inertia Iᴬᵢ (three 3×3 blocks),
+    /// the bias force pᴬᵢ, cᵢ = vᵢ × Sᵢq̇ᵢ, Uᵢ = IᴬᵢSᵢ, 1/Dᵢ and uᵢ (RBDA Table 7.1).
+    pub(crate) aba: Vec<AbaJoint>,
     /// Configuration at which `li_m_i` was last computed (see `update_placements`).
     pub(crate) placements_q: Vec<f64>,
     /// Kinematics identity of the model `li_m_i` was computed for (None: not yet).
@@ -138,6 +143,7 @@ impl Data {
             momentum: DVector::zeros(nv),
             coriolis_t_v: DVector::zeros(nv),
             hg: vec![[Force::ZERO; 2]; nj],
+            aba: vec![AbaJoint::default(); nj],
             placements_q: vec![0.0; nv],
             placements_model: None,
             unit: DVector::zeros(nv),

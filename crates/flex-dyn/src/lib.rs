@@ -8,7 +8,8 @@
 //! - [`coriolis_matrix`] — C(q, q̇) with c = C q̇ and Ṁ − 2C skew-symmetric (Pinocchio's
 //!   `computeCoriolisMatrix`);
 //! - [`crba`] (mass matrix), [`cholesky`] (in place) and [`mass_solve_in_place`];
-//! - [`forward_dynamics`] q̈ = M⁻¹(τ − c − g) and [`forward_kinematics`];
+//! - [`forward_dynamics`] q̈ = M⁻¹(τ − c − g) (by [`aba`], the articulated-body algorithm)
+//!   and [`forward_kinematics`];
 //! - [`rnea_derivatives`] — τ, τ̇, τ̈ along a motion with known q … q⁽⁴⁾ in one O(n) pass;
 //! - [`gravity_derivatives`] (g, ġ, g̈) and [`gravity_jacobian`] ∂g/∂q;
 //! - [`momentum_terms`] — the generalized momentum M(q)q̇, Cᵀ(q, q̇)q̇ and g(q) in one O(n)
@@ -38,6 +39,7 @@
 
 extern crate alloc;
 
+mod aba;
 mod algorithms;
 mod coriolis;
 mod data;
@@ -51,9 +53,11 @@ pub mod spatial;
 #[cfg(feature = "urdf")]
 pub mod urdf;
 
+pub use aba::aba;
 pub use algorithms::{
     cholesky, cholesky_in_place, cholesky_solve_in_place, coriolis, crba, forward_dynamics,
-    forward_kinematics, gravity, mass_solve_in_place, nonlinear_effects, rnea,
+    forward_dynamics_crba, forward_kinematics, gravity, mass_solve_in_place, nonlinear_effects,
+    rnea,
 };
 pub use coriolis::coriolis_matrix;
 pub use data::Data;

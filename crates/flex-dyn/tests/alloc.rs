@@ -11,9 +11,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use flex_dyn::{
-    Data, HighOrderOptions, cholesky, coriolis, crba, forward_dynamics, forward_kinematics,
-    gravity, gravity_derivatives, gravity_jacobian, mass_solve_in_place, nonlinear_effects, rnea,
-    rnea_derivatives, rnea_derivatives_with, rnea_first_derivative, samples,
+    Data, HighOrderOptions, aba, cholesky, coriolis, crba, forward_dynamics, forward_dynamics_crba,
+    forward_kinematics, gravity, gravity_derivatives, gravity_jacobian, mass_solve_in_place,
+    nonlinear_effects, rnea, rnea_derivatives, rnea_derivatives_with, rnea_first_derivative,
+    samples,
 };
 
 struct Counting;
@@ -70,6 +71,8 @@ fn algorithms_do_not_allocate() {
             cholesky(&model, data).unwrap();
             mass_solve_in_place(&model, data, &mut b).unwrap();
             forward_dynamics(&model, data, &q, &v, &a).unwrap();
+            forward_dynamics_crba(&model, data, &q, &v, &a).unwrap();
+            aba(&model, data, &q, &v, &a).unwrap();
             forward_kinematics(&model, data, &q).unwrap();
             rnea_derivatives(&model, data, &q, &v, &a, &v, &a).unwrap();
             rnea_derivatives_with(&model, data, &q, &v, &a, &v, Some(&a), nog).unwrap();
@@ -90,6 +93,8 @@ fn algorithms_do_not_allocate() {
                 cholesky(&model, &mut data).unwrap();
                 mass_solve_in_place(&model, &data, &mut b).unwrap();
                 forward_dynamics(&model, &mut data, &q, &v, &a).unwrap();
+                forward_dynamics_crba(&model, &mut data, &q, &v, &a).unwrap();
+                aba(&model, &mut data, &q, &v, &a).unwrap();
                 forward_kinematics(&model, &mut data, &q).unwrap();
                 rnea_derivatives(&model, &mut data, &q, &v, &a, &v, &a).unwrap();
                 rnea_derivatives_with(&model, &mut data, &q, &v, &a, &v, Some(&a), nog).unwrap();

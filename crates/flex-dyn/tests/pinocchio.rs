@@ -8,9 +8,9 @@
 )]
 
 use flex_dyn::{
-    Data, Model, ReferenceFrame, crba, forward_dynamics, forward_kinematics,
-    frame_classical_acceleration_bias, frame_jacobian, gravity, gravity_derivatives,
-    gravity_jacobian, nonlinear_effects, rnea, rnea_derivatives,
+    Data, Model, ReferenceFrame, aba, crba, forward_dynamics, forward_dynamics_crba,
+    forward_kinematics, frame_classical_acceleration_bias, frame_jacobian, gravity,
+    gravity_derivatives, gravity_jacobian, nonlinear_effects, rnea, rnea_derivatives,
 };
 use nalgebra::DMatrix;
 use serde::Deserialize;
@@ -142,6 +142,20 @@ fn check_robot(robot: &str) {
             .unwrap()
             .clone();
         assert_close("forward dynamics", &ctx, ddq.as_slice(), &s.ddq, 1e-8);
+        let ddq = aba(&model, &mut data, &s.q, &s.v, &s.tau_in)
+            .unwrap()
+            .clone();
+        assert_close("aba", &ctx, ddq.as_slice(), &s.ddq, 1e-8);
+        let ddq = forward_dynamics_crba(&model, &mut data, &s.q, &s.v, &s.tau_in)
+            .unwrap()
+            .clone();
+        assert_close(
+            "forward dynamics (crba)",
+            &ctx,
+            ddq.as_slice(),
+            &s.ddq,
+            1e-8,
+        );
         forward_kinematics(&model, &mut data, &s.q).unwrap();
         for (i, fr) in s.frames.iter().enumerate() {
             let o = &data.o_m_i[i + 1];
