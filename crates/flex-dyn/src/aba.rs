@@ -27,68 +27,214 @@ use crate::error::{DynError, Result};
 use crate::model::{JointKind, Model};
 use crate::spatial::{Force, Inertia, Mat3, Motion, Se3, Vec3};
 
+/// A symmetric 3×3 matrix by its six distinct entries.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Sym3 {
+    xx: f64,
+    xy: f64,
+    xz: f64,
+    yy: f64,
+    yz: f64,
+    zz: f64,
+}
+
+impl Sym3 {
+    /// The symmetric matrix of `m`'s upper triangle.
+    #[inline]
+    fn from_upper(m: &Mat3) -> Self {
+        Self {
+            xx: m.m11,
+            xy: m.m12,
+            xz: m.m13,
+            yy: m.m22,
+            yz: m.m23,
+            zz: m.m33,
+        }
+    }
+
+    /// `s·E`.
+    #[inline]
+    fn diagonal(s: f64) -> Self {
+        Self {
+            xx: s,
+            xy: 0.0,
+            xz: 0.0,
+            yy: s,
+            yz: 0.0,
+            zz: s,
+        }
+    }
+
+    /// `self · v`.
+    #[inline]
+    fn mul(&self, v: &Vec3) -> Vec3 {
+        Vec3::new(
+            self.xx * v.x + self.xy * v.y + self.xz * v.z,
+            self.xy * v.x + self.yy * v.y + self.yz * v.z,
+            self.xz * v.x + self.yz * v.y + self.zz * v.z,
+        )
+    }
+
+    /// Column (= row) `k` (0, 1, 2).
+    #[inline]
+    fn col(&self, k: usize) -> Vec3 {
+        match k {
+            0 => Vec3::new(self.xx, self.xy, self.xz),
+            1 => Vec3::new(self.xy, self.yy, self.yz),
+            _ => Vec3::new(self.xz, self.yz, self.zz),
+        }
+    }
+
+    /// `self − s·a aᵀ`.
+    #[inline]
+    fn sub_outer(&self, a: &Vec3, s: f64) -> Self {
+        let b = a * s;
+        Self {
+            xx: self.xx - a.x * b.x,
+            xy: self.xy - a.x * b.y,
+            xz: self.xz - a.x * b.z,
+            yy: self.yy - a.y * b.y,
+            yz: self.yz - a.y * b.z,
+            zz: self.zz - a.z * b.z,
+        }
+    }
+
+    /// `R S Rᵀ` from the rows `r` of R: entry (i, j) is `rᵢ · (S rⱼ)`.
+    #[inline]
+    fn rotate(&self, r: &[Vec3; 3]) -> Self {
+        let [r0, r1, r2] = r;
+        let (t0, t1, t2) = (self.mul(r0), self.mul(r1), self.mul(r2));
+        Self {
+            xx: r0.dot(&t0),
+            xy: r0.dot(&t1),
+            xz: r0.dot(&t2),
+            yy: r1.dot(&t1),
+            yz: r1.dot(&t2),
+            zz: r2.dot(&t2),
+        }
+    }
+
+    /// In-place sum.
+    #[inline]
+    fn add_assign(&mut self, o: &Sym3) {
+        self.xx += o.xx;
+        self.xy += o.xy;
+        self.xz += o.xz;
+        self.yy += o.yy;
+        self.yz += o.yz;
+        self.zz += o.zz;
+    }
+}
+
+/// A general 3×3 matrix by its rows.
+type Rows3 = [Vec3; 3];
+
+/// `B v` for B given by rows.
+#[inline]
+fn rows_mul(b: &Rows3, v: &Vec3) -> Vec3 {
+    let [b0, b1, b2] = b;
+    Vec3::new(b0.dot(v), b1.dot(v), b2.dot(v))
+}
+
+/// `Bᵀ w` for B given by rows.
+#[inline]
+fn rows_tr_mul(b: &Rows3, w: &Vec3) -> Vec3 {
+    let [b0, b1, b2] = b;
+    b0 * w.x + b1 * w.y + b2 * w.z
+}
+
 /// The per-joint quantities of the articulated-body algorithm, all in joint frame `i`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct AbaJoint {
     /// Articulated-body inertia Iᴬᵢ, angular–angular block `A` (force moment n = Aω + Bv).
-    pub(crate) ia_a: Mat3,
-    /// Iᴬᵢ, angular–linear block `B` (n = Aω + Bv, f = Bᵀω + Cv).
-    pub(crate) ia_b: Mat3,
+    ia_a: Sym3,
+    /// Iᴬᵢ, angular–linear block `B` by rows (n = Aω + Bv, f = Bᵀω + Cv).
+    ia_b: Rows3,
     /// Iᴬᵢ, linear–linear block `C`.
-    pub(crate) ia_c: Mat3,
+    ia_c: Sym3,
     /// Articulated bias force pᴬᵢ.
-    pub(crate) pa: Force,
+    pa: Force,
     /// Velocity-product acceleration cᵢ = vᵢ × Sᵢq̇ᵢ.
-    pub(crate) c: Motion,
+    c: Motion,
     /// Uᵢ = IᴬᵢSᵢ.
-    pub(crate) u: Force,
+    u: Force,
     /// 1 / Dᵢ, Dᵢ = SᵢᵀIᴬᵢSᵢ.
-    pub(crate) d_inv: f64,
+    d_inv: f64,
     /// uᵢ = τᵢ − Sᵢᵀpᴬᵢ.
-    pub(crate) tau_u: f64,
-}
-
-/// Skew-symmetric matrix p̂ with p̂x = p × x.
-#[inline]
-fn skew(p: &Vec3) -> Mat3 {
-    Mat3::new(0.0, -p.z, p.y, p.z, 0.0, -p.x, -p.y, p.x, 0.0)
+    tau_u: f64,
 }
 
 impl AbaJoint {
     /// Set Iᴬ to the rigid-body inertia `i`: A = I_c + m(|c|²E − ccᵀ), B = m ĉ, C = m E.
     #[inline]
     fn set_inertia(&mut self, i: &Inertia) {
-        self.ia_a = i.inertia_origin();
-        self.ia_b = skew(&(i.com * i.mass));
-        self.ia_c = Mat3::from_diagonal_element(i.mass);
+        self.ia_a = Sym3::from_upper(&i.inertia_origin());
+        let h = i.com * i.mass;
+        self.ia_b = [
+            Vec3::new(0.0, -h.z, h.y),
+            Vec3::new(h.z, 0.0, -h.x),
+            Vec3::new(-h.y, h.x, 0.0),
+        ];
+        self.ia_c = Sym3::diagonal(i.mass);
     }
 
     /// Iᴬ m.
     #[inline]
     fn mul_motion(&self, m: &Motion) -> Force {
         Force {
-            angular: self.ia_a * m.angular + self.ia_b * m.linear,
-            linear: self.ia_b.tr_mul(&m.angular) + self.ia_c * m.linear,
+            angular: self.ia_a.mul(&m.angular) + rows_mul(&self.ia_b, &m.linear),
+            linear: rows_tr_mul(&self.ia_b, &m.angular) + self.ia_c.mul(&m.linear),
         }
     }
 }
 
-/// Add `λXᵢ* Ia ⁱXλ` (an inertia in frame i given by its blocks) to `target` (in frame λ),
-/// `x = λMᵢ`: first the rotation R(·)Rᵀ of each block, then the shift by p (the position of
-/// frame i's origin in λ): B′ = B + p̂C, A′ = A − B′p̂ + p̂Bᵀ.
+/// Add `λXᵢ* Iᵃ ⁱXλ` (an inertia in frame i given by its blocks A, B, C) to `target`
+/// (in frame λ), `x = λMᵢ`: first the rotation R(·)Rᵀ of each block, then the shift by p
+/// (frame i's origin in λ): C′ = C, B′ = B + p̂C, A′ = A − Bp̂ − (Bp̂)ᵀ − p̂Cp̂ = A − B′p̂ − (Bp̂)ᵀ
+/// (with `M p̂` having the rows `mₖ × p`).
 #[inline]
-fn add_transformed(target: &mut AbaJoint, x: &Se3, a: &Mat3, b: &Mat3, c: &Mat3) {
+fn add_transformed(target: &mut AbaJoint, x: &Se3, a: &Sym3, b: &Rows3, c: &Sym3) {
     let r = &x.rotation;
-    let rt = r.transpose();
-    let a1 = r * a * rt;
-    let b1 = r * b * rt;
-    let c1 = r * c * rt;
-    let ph = skew(&x.translation);
-    let b2 = b1 + ph * c1;
-    let a2 = a1 - b2 * ph + ph * b1.transpose();
-    target.ia_a += a2;
-    target.ia_b += b2;
-    target.ia_c += c1;
+    let rows = [
+        Vec3::new(r.m11, r.m12, r.m13),
+        Vec3::new(r.m21, r.m22, r.m23),
+        Vec3::new(r.m31, r.m32, r.m33),
+    ];
+    let a1 = a.rotate(&rows);
+    let c1 = c.rotate(&rows);
+    // R B Rᵀ by rows: row i is R (Bᵀ rᵢ).
+    let [r0, r1, r2] = &rows;
+    let b1 = [
+        rows_mul(&rows, &rows_tr_mul(b, r0)),
+        rows_mul(&rows, &rows_tr_mul(b, r1)),
+        rows_mul(&rows, &rows_tr_mul(b, r2)),
+    ];
+    let p = &x.translation;
+    // p̂C: column k is p × cₖ, so row i of p̂C is (p × c₀, p × c₁, p × c₂)ᵢ.
+    let (k0, k1, k2) = (p.cross(&c1.col(0)), p.cross(&c1.col(1)), p.cross(&c1.col(2)));
+    let [b10, b11, b12] = b1;
+    let b2 = [
+        b10 + Vec3::new(k0.x, k1.x, k2.x),
+        b11 + Vec3::new(k0.y, k1.y, k2.y),
+        b12 + Vec3::new(k0.z, k1.z, k2.z),
+    ];
+    let [b20, b21, b22] = &b2;
+    // W = B′p̂ (rows b′ᵢ × p), V = Bp̂ (rows bᵢ × p); A′ᵢⱼ = Aᵢⱼ − Wᵢⱼ − Vⱼᵢ.
+    let (w0, w1, w2) = (b20.cross(p), b21.cross(p), b22.cross(p));
+    let (v0, v1, v2) = (b10.cross(p), b11.cross(p), b12.cross(p));
+    let a2 = Sym3 {
+        xx: a1.xx - w0.x - v0.x,
+        xy: a1.xy - w0.y - v1.x,
+        xz: a1.xz - w0.z - v2.x,
+        yy: a1.yy - w1.y - v1.y,
+        yz: a1.yz - w1.z - v2.y,
+        zz: a1.zz - w2.z - v2.z,
+    };
+    target.ia_a.add_assign(&a2);
+    for (t, b) in target.ia_b.iter_mut().zip(&b2) {
+        *t += b;
+    }
+    target.ia_c.add_assign(&c1);
 }
 
 /// Forward dynamics q̈ = M(q)⁻¹(τ − c(q, q̇) − g(q)) by the articulated-body algorithm
@@ -133,12 +279,12 @@ fn project(kind: &JointKind, f: &Force) -> f64 {
 fn ia_times_s(j: &AbaJoint, kind: &JointKind) -> Force {
     match kind {
         JointKind::Revolute { axis } => Force {
-            angular: j.ia_a * axis,
-            linear: j.ia_b.tr_mul(axis),
+            angular: j.ia_a.mul(axis),
+            linear: rows_tr_mul(&j.ia_b, axis),
         },
         JointKind::Prismatic { axis } => Force {
-            angular: j.ia_b * axis,
-            linear: j.ia_c * axis,
+            angular: rows_mul(&j.ia_b, axis),
+            linear: j.ia_c.mul(axis),
         },
     }
 }
@@ -204,11 +350,15 @@ pub(crate) fn aba_unchecked(
         j.tau_u = tau_u;
         if parent > 0 {
             // Iᵃ = Iᴬ − U D⁻¹ Uᵀ (blocks), pᵃ = pᴬ + Iᵃc + U D⁻¹u.
-            let ua = u.angular * d_inv;
+            let ia_a = j.ia_a.sub_outer(&u.angular, d_inv);
             let ul = u.linear * d_inv;
-            let ia_a = j.ia_a - ua * u.angular.transpose();
-            let ia_b = j.ia_b - ua * u.linear.transpose();
-            let ia_c = j.ia_c - ul * u.linear.transpose();
+            let [b0, b1, b2] = j.ia_b;
+            let ia_b = [
+                b0 - ul * u.angular.x,
+                b1 - ul * u.angular.y,
+                b2 - ul * u.angular.z,
+            ];
+            let ia_c = j.ia_c.sub_outer(&u.linear, d_inv);
             let c = j.c;
             let iac = j.mul_motion(&c);
             let k = (tau_u - u.angular.dot(&c.angular) - u.linear.dot(&c.linear)) * d_inv;

@@ -13,7 +13,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::data::{Data, check_out, check_vec};
 use crate::error::{DynError, Result};
 use crate::model::{JointKind, Model};
-use crate::spatial::{Force, Motion, Se3, Vec3, axis_rotation};
+use crate::spatial::{Force, Mat3, Motion, Se3, Vec3, axis_rotation};
 
 /// The error for an internal size inconsistency (cannot happen once [`Data::check`] passed).
 #[inline]
@@ -42,7 +42,7 @@ pub(crate) fn joint_placement(placement: &Se3, kind: &JointKind, q: f64) -> Se3 
         JointKind::Revolute { axis } => {
             let (s, c) = q.sin_cos();
             Se3 {
-                rotation: placement.rotation * axis_rotation(axis, s, c),
+                rotation: rotate_about_axis(&placement.rotation, axis, s, c),
                 translation: placement.translation,
             }
         }
@@ -50,6 +50,27 @@ pub(crate) fn joint_placement(placement: &Se3, kind: &JointKind, q: f64) -> Se3 
             rotation: placement.rotation,
             translation: placement.translation + placement.rotation * (axis * q),
         },
+    }
+}
+
+/// `R · Rot(axis, θ)` from sin θ and cos θ. For the common coordinate axes (±x, ±y, ±z,
+/// exactly) only two columns of R change (`c·Rⱼ ± s·Rₖ`, 12 products); other axes use
+/// Rodrigues' formula ([`axis_rotation`]) and a full product.
+#[inline]
+fn rotate_about_axis(r: &Mat3, axis: &Vec3, s: f64, c: f64) -> Mat3 {
+    let (x, y, z) = (axis.x, axis.y, axis.z);
+    let (c0, c1, c2) = (r.column(0), r.column(1), r.column(2));
+    if x == 0.0 && y == 0.0 && (z == 1.0 || z == -1.0) {
+        let s = s * z;
+        Mat3::from_columns(&[c0 * c + c1 * s, c1 * c - c0 * s, c2.into_owned()])
+    } else if y == 0.0 && z == 0.0 && (x == 1.0 || x == -1.0) {
+        let s = s * x;
+        Mat3::from_columns(&[c0.into_owned(), c1 * c + c2 * s, c2 * c - c1 * s])
+    } else if x == 0.0 && z == 0.0 && (y == 1.0 || y == -1.0) {
+        let s = s * y;
+        Mat3::from_columns(&[c0 * c - c2 * s, c1.into_owned(), c2 * c + c0 * s])
+    } else {
+        r * axis_rotation(axis, s, c)
     }
 }
 
