@@ -14,8 +14,8 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use flex_dyn::samples::{self, SampleRng};
 use flex_dyn::{
-    Data, Model, ReferenceFrame, cholesky, coriolis_matrix, crba, forward_dynamics, frame_jacobian,
-    gravity_derivatives, rnea, rnea_derivatives,
+    Data, Model, ReferenceFrame, aba, cholesky, coriolis_matrix, crba, forward_dynamics,
+    frame_jacobian, gravity_derivatives, rnea, rnea_derivatives,
 };
 
 struct States {
@@ -132,6 +132,23 @@ fn bench_forward_dynamics(c: &mut Criterion) {
             black_box(forward_dynamics(&model, &mut data, &st.q[k], &st.v[k], &st.a[k]).unwrap());
         })
     });
+    group.finish();
+}
+
+/// The articulated-body algorithm (the path of `forward_dynamics`), beside Pinocchio's `aba`.
+fn bench_aba(c: &mut Criterion) {
+    let mut group = c.benchmark_group("aba");
+    for (name, model) in robots().into_iter().take(2) {
+        let st = states(&model);
+        let mut data = Data::new(&model);
+        let mut k = 0usize;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) & 63;
+                black_box(aba(&model, &mut data, &st.q[k], &st.v[k], &st.a[k]).unwrap());
+            })
+        });
+    }
     group.finish();
 }
 
@@ -257,6 +274,7 @@ criterion_group!(
     bench_coriolis_matrix,
     bench_frame_jacobian,
     bench_forward_dynamics,
+    bench_aba,
     bench_high_order,
     bench_urdf_load
 );

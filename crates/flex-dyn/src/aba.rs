@@ -25,106 +25,7 @@ use crate::algorithms::{internal, subspace, update_placements};
 use crate::data::{Data, check_out, check_vec};
 use crate::error::{DynError, Result};
 use crate::model::{JointKind, Model};
-use crate::spatial::{Force, Inertia, Mat3, Motion, Se3, Vec3};
-
-/// A symmetric 3×3 matrix by its six distinct entries.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(crate) struct Sym3 {
-    xx: f64,
-    xy: f64,
-    xz: f64,
-    yy: f64,
-    yz: f64,
-    zz: f64,
-}
-
-impl Sym3 {
-    /// The symmetric matrix of `m`'s upper triangle.
-    #[inline]
-    fn from_upper(m: &Mat3) -> Self {
-        Self {
-            xx: m.m11,
-            xy: m.m12,
-            xz: m.m13,
-            yy: m.m22,
-            yz: m.m23,
-            zz: m.m33,
-        }
-    }
-
-    /// `s·E`.
-    #[inline]
-    fn diagonal(s: f64) -> Self {
-        Self {
-            xx: s,
-            xy: 0.0,
-            xz: 0.0,
-            yy: s,
-            yz: 0.0,
-            zz: s,
-        }
-    }
-
-    /// `self · v`.
-    #[inline]
-    fn mul(&self, v: &Vec3) -> Vec3 {
-        Vec3::new(
-            self.xx * v.x + self.xy * v.y + self.xz * v.z,
-            self.xy * v.x + self.yy * v.y + self.yz * v.z,
-            self.xz * v.x + self.yz * v.y + self.zz * v.z,
-        )
-    }
-
-    /// Column (= row) `k` (0, 1, 2).
-    #[inline]
-    fn col(&self, k: usize) -> Vec3 {
-        match k {
-            0 => Vec3::new(self.xx, self.xy, self.xz),
-            1 => Vec3::new(self.xy, self.yy, self.yz),
-            _ => Vec3::new(self.xz, self.yz, self.zz),
-        }
-    }
-
-    /// `self − s·a aᵀ`.
-    #[inline]
-    fn sub_outer(&self, a: &Vec3, s: f64) -> Self {
-        let b = a * s;
-        Self {
-            xx: self.xx - a.x * b.x,
-            xy: self.xy - a.x * b.y,
-            xz: self.xz - a.x * b.z,
-            yy: self.yy - a.y * b.y,
-            yz: self.yz - a.y * b.z,
-            zz: self.zz - a.z * b.z,
-        }
-    }
-
-    /// `R S Rᵀ` from the rows `r` of R: entry (i, j) is `rᵢ · (S rⱼ)`.
-    #[inline]
-    fn rotate(&self, r: &[Vec3; 3]) -> Self {
-        let [r0, r1, r2] = r;
-        let (t0, t1, t2) = (self.mul(r0), self.mul(r1), self.mul(r2));
-        Self {
-            xx: r0.dot(&t0),
-            xy: r0.dot(&t1),
-            xz: r0.dot(&t2),
-            yy: r1.dot(&t1),
-            yz: r1.dot(&t2),
-            zz: r2.dot(&t2),
-        }
-    }
-
-    /// In-place sum.
-    #[inline]
-    fn add_assign(&mut self, o: &Sym3) {
-        self.xx += o.xx;
-        self.xy += o.xy;
-        self.xz += o.xz;
-        self.yy += o.yy;
-        self.yz += o.yz;
-        self.zz += o.zz;
-    }
-}
+use crate::spatial::{Force, Inertia, Motion, Se3, Sym3, Vec3};
 
 /// A general 3×3 matrix by its rows.
 type Rows3 = [Vec3; 3];
@@ -211,7 +112,11 @@ fn add_transformed(target: &mut AbaJoint, x: &Se3, a: &Sym3, b: &Rows3, c: &Sym3
     ];
     let p = &x.translation;
     // p̂C: column k is p × cₖ, so row i of p̂C is (p × c₀, p × c₁, p × c₂)ᵢ.
-    let (k0, k1, k2) = (p.cross(&c1.col(0)), p.cross(&c1.col(1)), p.cross(&c1.col(2)));
+    let (k0, k1, k2) = (
+        p.cross(&c1.col(0)),
+        p.cross(&c1.col(1)),
+        p.cross(&c1.col(2)),
+    );
     let [b10, b11, b12] = b1;
     let b2 = [
         b10 + Vec3::new(k0.x, k1.x, k2.x),

@@ -93,8 +93,8 @@ pub(crate) fn subspace(kind: &JointKind, x: f64) -> Motion {
 #[inline]
 pub(crate) fn project(kind: &JointKind, f: &Force) -> f64 {
     match kind {
-        JointKind::Revolute { axis } => axis.dot(&f.angular),
-        JointKind::Prismatic { axis } => axis.dot(&f.linear),
+        JointKind::Revolute { axis } => crate::spatial::dot(axis, &f.angular),
+        JointKind::Prismatic { axis } => crate::spatial::dot(axis, &f.linear),
     }
 }
 

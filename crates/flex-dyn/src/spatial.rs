@@ -15,6 +15,42 @@ pub type Vec3 = Vector3<f64>;
 /// 3×3 matrix of `f64`.
 pub type Mat3 = Matrix3<f64>;
 
+/// `R v`, written out (nalgebra's generic product is slower at this size).
+#[inline(always)]
+fn mv(r: &Mat3, v: &Vec3) -> Vec3 {
+    Vec3::new(
+        r.m11 * v.x + r.m12 * v.y + r.m13 * v.z,
+        r.m21 * v.x + r.m22 * v.y + r.m23 * v.z,
+        r.m31 * v.x + r.m32 * v.y + r.m33 * v.z,
+    )
+}
+
+/// `Rᵀ v`, written out.
+#[inline(always)]
+fn mtv(r: &Mat3, v: &Vec3) -> Vec3 {
+    Vec3::new(
+        r.m11 * v.x + r.m21 * v.y + r.m31 * v.z,
+        r.m12 * v.x + r.m22 * v.y + r.m32 * v.z,
+        r.m13 * v.x + r.m23 * v.y + r.m33 * v.z,
+    )
+}
+
+/// `a × b`, written out.
+#[inline(always)]
+fn cross(a: &Vec3, b: &Vec3) -> Vec3 {
+    Vec3::new(
+        a.y * b.z - a.z * b.y,
+        a.z * b.x - a.x * b.z,
+        a.x * b.y - a.y * b.x,
+    )
+}
+
+/// `a · b`, written out.
+#[inline(always)]
+pub(crate) fn dot(a: &Vec3, b: &Vec3) -> f64 {
+    a.x * b.x + a.y * b.y + a.z * b.z
+}
+
 /// A spatial motion vector (twist, or its time derivatives): angular and linear parts at the
 /// frame origin.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -51,8 +87,8 @@ impl Motion {
     #[inline]
     pub fn cross(&self, m: &Motion) -> Motion {
         Motion {
-            angular: self.angular.cross(&m.angular),
-            linear: self.angular.cross(&m.linear) + self.linear.cross(&m.angular),
+            angular: cross(&self.angular, &m.angular),
+            linear: cross(&self.angular, &m.linear) + cross(&self.linear, &m.angular),
         }
     }
 
@@ -60,8 +96,8 @@ impl Motion {
     #[inline]
     pub fn cross_force(&self, f: &Force) -> Force {
         Force {
-            angular: self.angular.cross(&f.angular) + self.linear.cross(&f.linear),
-            linear: self.angular.cross(&f.linear),
+            angular: cross(&self.angular, &f.angular) + cross(&self.linear, &f.linear),
+            linear: cross(&self.angular, &f.linear),
         }
     }
 
@@ -104,7 +140,7 @@ impl Motion {
     /// Scalar product with a force (power): `ω·n + v·f`.
     #[inline]
     pub fn dot(&self, f: &Force) -> f64 {
-        self.angular.dot(&f.angular) + self.linear.dot(&f.linear)
+        dot(&self.angular, &f.angular) + dot(&self.linear, &f.linear)
     }
 }
 
@@ -215,7 +251,7 @@ impl Se3 {
     pub fn compose(&self, other: &Se3) -> Se3 {
         Se3 {
             rotation: self.rotation * other.rotation,
-            translation: self.rotation * other.translation + self.translation,
+            translation: mv(&self.rotation, &other.translation) + self.translation,
         }
     }
 
@@ -238,29 +274,31 @@ impl Se3 {
     /// Motion expressed in *b* → the same motion expressed in *a*.
     #[inline]
     pub fn act_motion(&self, m: &Motion) -> Motion {
-        let angular = self.rotation * m.angular;
+        let angular = mv(&self.rotation, &m.angular);
         Motion {
             angular,
-            linear: self.rotation * m.linear + self.translation.cross(&angular),
+            linear: mv(&self.rotation, &m.linear) + cross(&self.translation, &angular),
         }
     }
 
     /// Motion expressed in *a* → the same motion expressed in *b*.
     #[inline]
     pub fn act_inv_motion(&self, m: &Motion) -> Motion {
-        let rt = self.rotation.transpose();
         Motion {
-            angular: rt * m.angular,
-            linear: rt * (m.linear - self.translation.cross(&m.angular)),
+            angular: mtv(&self.rotation, &m.angular),
+            linear: mtv(
+                &self.rotation,
+                &(m.linear - cross(&self.translation, &m.angular)),
+            ),
         }
     }
 
     /// Force expressed in *b* → the same force expressed in *a*.
     #[inline]
     pub fn act_force(&self, f: &Force) -> Force {
-        let linear = self.rotation * f.linear;
+        let linear = mv(&self.rotation, &f.linear);
         Force {
-            angular: self.rotation * f.angular + self.translation.cross(&linear),
+            angular: mv(&self.rotation, &f.angular) + cross(&self.translation, &linear),
             linear,
         }
     }
@@ -268,10 +306,12 @@ impl Se3 {
     /// Force expressed in *a* → the same force expressed in *b*.
     #[inline]
     pub fn act_inv_force(&self, f: &Force) -> Force {
-        let rt = self.rotation.transpose();
         Force {
-            angular: rt * (f.angular - self.translation.cross(&f.linear)),
-            linear: rt * f.linear,
+            angular: mtv(
+                &self.rotation,
+                &(f.angular - cross(&self.translation, &f.linear)),
+            ),
+            linear: mtv(&self.rotation, &f.linear),
         }
     }
 
@@ -302,6 +342,105 @@ pub fn axis_rotation(axis: &Vec3, sin: f64, cos: f64) -> Mat3 {
         z * y * c1 + x * sin,
         cos + z * z * c1,
     )
+}
+
+/// A symmetric 3×3 matrix by its six distinct entries.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Sym3 {
+    pub(crate) xx: f64,
+    pub(crate) xy: f64,
+    pub(crate) xz: f64,
+    pub(crate) yy: f64,
+    pub(crate) yz: f64,
+    pub(crate) zz: f64,
+}
+
+impl Sym3 {
+    /// The symmetric matrix of `m`'s upper triangle.
+    #[inline]
+    pub(crate) fn from_upper(m: &Mat3) -> Self {
+        Self {
+            xx: m.m11,
+            xy: m.m12,
+            xz: m.m13,
+            yy: m.m22,
+            yz: m.m23,
+            zz: m.m33,
+        }
+    }
+
+    /// `s·E`.
+    #[inline]
+    pub(crate) fn diagonal(s: f64) -> Self {
+        Self {
+            xx: s,
+            xy: 0.0,
+            xz: 0.0,
+            yy: s,
+            yz: 0.0,
+            zz: s,
+        }
+    }
+
+    /// `self · v`.
+    #[inline]
+    pub(crate) fn mul(&self, v: &Vec3) -> Vec3 {
+        Vec3::new(
+            self.xx * v.x + self.xy * v.y + self.xz * v.z,
+            self.xy * v.x + self.yy * v.y + self.yz * v.z,
+            self.xz * v.x + self.yz * v.y + self.zz * v.z,
+        )
+    }
+
+    /// Column (= row) `k` (0, 1, 2).
+    #[inline]
+    pub(crate) fn col(&self, k: usize) -> Vec3 {
+        match k {
+            0 => Vec3::new(self.xx, self.xy, self.xz),
+            1 => Vec3::new(self.xy, self.yy, self.yz),
+            _ => Vec3::new(self.xz, self.yz, self.zz),
+        }
+    }
+
+    /// `self − s·a aᵀ`.
+    #[inline]
+    pub(crate) fn sub_outer(&self, a: &Vec3, s: f64) -> Self {
+        let b = a * s;
+        Self {
+            xx: self.xx - a.x * b.x,
+            xy: self.xy - a.x * b.y,
+            xz: self.xz - a.x * b.z,
+            yy: self.yy - a.y * b.y,
+            yz: self.yz - a.y * b.z,
+            zz: self.zz - a.z * b.z,
+        }
+    }
+
+    /// `R S Rᵀ` from the rows `r` of R: entry (i, j) is `rᵢ · (S rⱼ)`.
+    #[inline]
+    pub(crate) fn rotate(&self, r: &[Vec3; 3]) -> Self {
+        let [r0, r1, r2] = r;
+        let (t0, t1, t2) = (self.mul(r0), self.mul(r1), self.mul(r2));
+        Self {
+            xx: r0.dot(&t0),
+            xy: r0.dot(&t1),
+            xz: r0.dot(&t2),
+            yy: r1.dot(&t1),
+            yz: r1.dot(&t2),
+            zz: r2.dot(&t2),
+        }
+    }
+
+    /// In-place sum.
+    #[inline]
+    pub(crate) fn add_assign(&mut self, o: &Sym3) {
+        self.xx += o.xx;
+        self.xy += o.xy;
+        self.xz += o.xz;
+        self.yy += o.yy;
+        self.yz += o.yz;
+        self.zz += o.zz;
+    }
 }
 
 /// A rigid body's spatial inertia: mass, centre of mass and rotational inertia about the
@@ -342,9 +481,9 @@ impl Inertia {
     /// Momentum `I·m` of a body moving with twist `m` (both in the body frame).
     #[inline]
     pub fn mul_motion(&self, m: &Motion) -> Force {
-        let linear = (m.linear - self.com.cross(&m.angular)) * self.mass;
+        let linear = (m.linear - cross(&self.com, &m.angular)) * self.mass;
         Force {
-            angular: self.inertia_com * m.angular + self.com.cross(&linear),
+            angular: mv(&self.inertia_com, &m.angular) + cross(&self.com, &linear),
             linear,
         }
     }
