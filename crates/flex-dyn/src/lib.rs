@@ -8,8 +8,8 @@
 //! - [`coriolis_matrix`] — C(q, q̇) with c = C q̇ and Ṁ − 2C skew-symmetric (Pinocchio's
 //!   `computeCoriolisMatrix`);
 //! - [`crba`] (mass matrix), [`cholesky`] (in place) and [`mass_solve_in_place`];
-//! - [`forward_dynamics`] q̈ = M⁻¹(τ − c − g) (by [`aba`], the articulated-body algorithm)
-//!   and [`forward_kinematics`];
+//! - [`forward_dynamics`] q̈ = M⁻¹(τ − c − g) (by [`aba`], the articulated-body algorithm;
+//!   [`forward_dynamics_crba`] through M(q) and its Cholesky factor) and [`forward_kinematics`];
 //! - [`rnea_derivatives`] — τ, τ̇, τ̈ along a motion with known q … q⁽⁴⁾ in one O(n) pass;
 //! - [`gravity_derivatives`] (g, ġ, g̈) and [`gravity_jacobian`] ∂g/∂q;
 //! - [`momentum_terms`] — the generalized momentum M(q)q̇, Cᵀ(q, q̇)q̇ and g(q) in one O(n)
