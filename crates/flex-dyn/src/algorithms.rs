@@ -13,7 +13,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::data::{Data, check_out, check_vec};
 use crate::error::{DynError, Result};
 use crate::model::{JointKind, Model};
-use crate::spatial::{Force, Motion, Se3, Vec3, axis_rotation};
+use crate::spatial::{Force, Mat3, Motion, Se3, Vec3, axis_rotation};
 
 /// The error for an internal size inconsistency (cannot happen once [`Data::check`] passed).
 #[inline]
@@ -42,7 +42,7 @@ pub(crate) fn joint_placement(placement: &Se3, kind: &JointKind, q: f64) -> Se3 
         JointKind::Revolute { axis } => {
             let (s, c) = q.sin_cos();
             Se3 {
-                rotation: placement.rotation * axis_rotation(axis, s, c),
+                rotation: rotate_about_axis(&placement.rotation, axis, s, c),
                 translation: placement.translation,
             }
         }
@@ -50,6 +50,27 @@ pub(crate) fn joint_placement(placement: &Se3, kind: &JointKind, q: f64) -> Se3 
             rotation: placement.rotation,
             translation: placement.translation + placement.rotation * (axis * q),
         },
+    }
+}
+
+/// `R · Rot(axis, θ)` from sin θ and cos θ. For the common coordinate axes (±x, ±y, ±z,
+/// exactly) only two columns of R change (`c·Rⱼ ± s·Rₖ`, 12 products); other axes use
+/// Rodrigues' formula ([`axis_rotation`]) and a full product.
+#[inline]
+fn rotate_about_axis(r: &Mat3, axis: &Vec3, s: f64, c: f64) -> Mat3 {
+    let (x, y, z) = (axis.x, axis.y, axis.z);
+    let (c0, c1, c2) = (r.column(0), r.column(1), r.column(2));
+    if x == 0.0 && y == 0.0 && (z == 1.0 || z == -1.0) {
+        let s = s * z;
+        Mat3::from_columns(&[c0 * c + c1 * s, c1 * c - c0 * s, c2.into_owned()])
+    } else if y == 0.0 && z == 0.0 && (x == 1.0 || x == -1.0) {
+        let s = s * x;
+        Mat3::from_columns(&[c0.into_owned(), c1 * c + c2 * s, c2 * c - c1 * s])
+    } else if x == 0.0 && z == 0.0 && (y == 1.0 || y == -1.0) {
+        let s = s * y;
+        Mat3::from_columns(&[c0 * c - c2 * s, c1.into_owned(), c2 * c + c0 * s])
+    } else {
+        r * axis_rotation(axis, s, c)
     }
 }
 
@@ -72,8 +93,8 @@ pub(crate) fn subspace(kind: &JointKind, x: f64) -> Motion {
 #[inline]
 pub(crate) fn project(kind: &JointKind, f: &Force) -> f64 {
     match kind {
-        JointKind::Revolute { axis } => axis.dot(&f.angular),
-        JointKind::Prismatic { axis } => axis.dot(&f.linear),
+        JointKind::Revolute { axis } => crate::spatial::dot(axis, &f.angular),
+        JointKind::Prismatic { axis } => crate::spatial::dot(axis, &f.linear),
     }
 }
 
@@ -396,9 +417,31 @@ pub fn mass_solve_in_place(model: &Model, data: &Data, b: &mut [f64]) -> Result<
     check_out("x (mass_solve_in_place result)", b)
 }
 
-/// Forward dynamics q̈ = M(q)⁻¹(τ − c(q, q̇) − g(q)) (for the simulator), via RNEA, CRBA and
-/// an in-place Cholesky solve. Writes `data.ddq` (and the RNEA/CRBA buffers).
+/// Forward dynamics q̈ = M(q)⁻¹(τ − c(q, q̇) − g(q)) (for the simulator), by the O(n)
+/// articulated-body algorithm [`crate::aba`] (Featherstone, RBDA Table 7.1).
+///
+/// Writes `data.ddq`, `data.v` and `data.a`; it does **not** write the mass matrix
+/// `data.m`, its factor `data.chol` (so [`mass_solve_in_place`] needs [`crba`] and
+/// [`cholesky`] first) or `data.tau`. [`forward_dynamics_crba`] computes the same q̈ through
+/// M(q) and leaves those buffers set.
+///
+/// # Errors
+/// As [`crate::aba`]: `Singular { what: "mass matrix" }` if M(q) is not positive definite.
 pub fn forward_dynamics<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+) -> Result<&'d DVector<f64>> {
+    crate::aba::aba(model, data, q, v, tau)
+}
+
+/// Forward dynamics q̈ = M(q)⁻¹(τ − c(q, q̇) − g(q)) via RNEA, CRBA and an in-place Cholesky
+/// solve (the result of [`forward_dynamics`], to rounding). Writes `data.ddq` and leaves
+/// c + g in `data.tau`, M(q) in `data.m` and its Cholesky factor in `data.chol` (ready for
+/// [`mass_solve_in_place`]).
+pub fn forward_dynamics_crba<'d>(
     model: &Model,
     data: &'d mut Data,
     q: &[f64],
