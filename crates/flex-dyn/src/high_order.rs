@@ -161,6 +161,72 @@ pub fn rnea_first_derivative<'d>(
     Ok((r.tau, r.dtau))
 }
 
+/// τ, τ̇, τ̈ along a motion whose q⁽³⁾ and q⁽⁴⁾ are functions of the first-order result, as
+/// in feedback linearization of elastic joints (001 slides, "Feedback linearization": q⁽³⁾
+/// from the differentiated link equation (1), which needs τ̇_rnea(q, q̇, q̈, 0), then
+/// q⁽⁴⁾ = v from the outer loop) — the high-order RNEA of [`rnea_derivatives`] (001 slides,
+/// "Recursive numerical Newton–Euler algorithm"; DESIGN §3) run in two stages that share
+/// the forward recursion:
+///
+/// 1. τ and τ̇₀ = τ̇(q, q̇, q̈, 0) (one first-order pass, as [`rnea_first_derivative`] with
+///    zero jerk) in `data.tau`, `data.dtau`; `jerk` is zeroed first;
+/// 2. `rates(data, jerk, snap)` sets q⁽³⁾ and q⁽⁴⁾ (it may read `data.tau`, `data.dtau`,
+///    and the Cholesky factor `data.chol` of an earlier [`crate::cholesky`]);
+/// 3. the second-order continuation at (q, q̇, q̈, q⁽³⁾, q⁽⁴⁾): v, v′, γ, γ′ and the
+///    subtree forces f of stage 1 are reused, only v″, v‴, γ″, f′, f″ are computed.
+///
+/// On return `data.tau`, `data.dtau`, `data.ddtau` are those of
+/// `rnea_derivatives(q, v, a, jerk, snap)` (to rounding). With gravity. Allocation free.
+///
+/// # Errors
+/// Sizes that do not fit or non-finite results ([`crate::DynError`], converted into `E`), and
+/// any error of `rates`.
+#[allow(clippy::too_many_arguments)]
+pub fn rnea_derivatives_staged<'d, E, F>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    jerk: &mut [f64],
+    snap: &mut [f64],
+    rates: F,
+) -> core::result::Result<TorqueDerivatives<'d>, E>
+where
+    E: From<crate::DynError>,
+    F: FnOnce(&Data, &mut [f64], &mut [f64]) -> core::result::Result<(), E>,
+{
+    data.check(model)?;
+    let nv = model.nv();
+    check_vec("q", q, nv)?;
+    check_vec("v", v, nv)?;
+    check_vec("a", a, nv)?;
+    if jerk.len() != nv || snap.len() != nv {
+        return Err(crate::DynError::DimensionMismatch {
+            what: "jerk/snap buffers",
+            expected: nv,
+            got: if jerk.len() != nv { jerk.len() } else { snap.len() },
+        }
+        .into());
+    }
+    jerk.fill(0.0);
+    high_order_unchecked(model, data, q, [v, a, jerk], None, true)?;
+    check_out("tau (rnea_derivatives_staged result)", data.tau.as_slice())?;
+    check_out("dtau (rnea_derivatives_staged, zero jerk)", data.dtau.as_slice())?;
+    rates(data, jerk, snap)?;
+    check_vec("jerk", jerk, nv)?;
+    check_vec("snap", snap, nv)?;
+    high_order_continue(model, data, [v, a, jerk], snap)?;
+    check_out("dtau (rnea_derivatives_staged result)", data.dtau.as_slice())?;
+    check_out("ddtau (rnea_derivatives_staged result)", data.ddtau.as_slice())?;
+    let d: &'d Data = data;
+    Ok(TorqueDerivatives {
+        tau: &d.tau,
+        dtau: &d.dtau,
+        ddtau: &d.ddtau,
+    })
+}
+
 /// `Sᵢ × m` (spatial cross product by the unit joint motion), skipping the zero half of S.
 #[inline(always)]
 fn s_cross(kind: &JointKind, m: &Motion) -> Motion {
@@ -414,6 +480,101 @@ pub(crate) fn high_order_unchecked(
                     dst.add_assign(&x.act_force(src));
                 }
             }
+        }
+    }
+    Ok(())
+}
+
+/// Stage 3 of [`rnea_derivatives_staged`]: after the first-order pass of
+/// [`high_order_unchecked`] at (q, q̇, q̈, 0) with gravity (which left v, v′ in `data.vd`,
+/// γ, γ′ in `data.gd` and the subtree forces f in `data.fd[i][0]`), the second-order
+/// recursion at `rates = [q̇, q̈, q⁽³⁾]`, `snap = q⁽⁴⁾`. From the stored velocities,
+/// `z₀ = X⁻¹v_λ = vᵢ − Sᵢq̇ᵢ` and `z₁ = X⁻¹v′_λ = v′ᵢ − Sᵢq̈ᵢ + q̇ᵢŜz₀` (inverting `y′` of the
+/// module docs), so only `z₂`, `z₃` are transformed; likewise `Rᵀγ_λ = γᵢ`,
+/// `Rᵀγ′_λ = γ′ᵢ + q̇ᵢ Ŝγᵢ`. Writes `data.dtau` (at q⁽³⁾), `data.ddtau`, `data.vd`,
+/// `data.gd`, `data.fd`; `data.tau` stays.
+#[allow(clippy::indexing_slicing)] // constant indices into fixed-size arrays only
+fn high_order_continue(
+    model: &Model,
+    data: &mut Data,
+    rates: [&[f64]; 3],
+    snap: &[f64],
+) -> Result<()> {
+    let [v, a, jerk] = rates;
+    let nj = model.njoints();
+    for i in 1..nj {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let x = *at(&data.li_m_i, i)?;
+        let k = i - 1;
+        let q1 = *at(v, k)?;
+        let q2 = *at(a, k)?;
+        let q3 = *at(jerk, k)?;
+        let q4 = *at(snap, k)?;
+        let s = subspace(kind, 1.0);
+        let old = *at(&data.vd, i)?;
+        let vp = *at(&data.vd, parent)?;
+        let z0 = old[0].add_scaled(-q1, &s);
+        let z1 = old[1]
+            .add_scaled(-q2, &s)
+            .add_scaled(q1, &s_cross(kind, &z0));
+        let z = [
+            z0,
+            z1,
+            x.act_inv_motion(&vp[2]),
+            x.act_inv_motion(&vp[3]),
+        ];
+        let y = motion_derivatives(kind, [q1, q2, q3], z);
+        let vi = [
+            old[0],
+            old[1],
+            y[2].add_scaled(q3, &s),
+            y[3].add_scaled(q4, &s),
+        ];
+        let gold = *at(&data.gd, i)?;
+        let gp2 = at(&data.gd, parent)?[2];
+        let zg1 = match kind {
+            JointKind::Revolute { axis } => gold[1] + axis.cross(&gold[0]) * q1,
+            JointKind::Prismatic { .. } => gold[1],
+        };
+        let g =
+            gravity_chain_derivatives(kind, q1, q2, [gold[0], zg1, x.rotation.transpose() * gp2]);
+        let gi = [gold[0], gold[1], g[2]];
+        let inertia = at(&model.inertias, i)?;
+        let h0 = inertia.mul_motion(&vi[0]);
+        let h1 = inertia.mul_motion(&vi[1]);
+        let h2 = inertia.mul_motion(&vi[2]);
+        let f1 = inertia
+            .mul_motion(&with_gravity_term(&vi[2], &gi[1]))
+            .add(&vi[1].cross_force(&h0))
+            .add(&vi[0].cross_force(&h1));
+        let f2 = inertia
+            .mul_motion(&with_gravity_term(&vi[3], &gi[2]))
+            .add(&vi[2].cross_force(&h0))
+            .add_scaled(2.0, &vi[1].cross_force(&h1))
+            .add(&vi[0].cross_force(&h2));
+        *at_mut(&mut data.vd, i)? = vi;
+        *at_mut(&mut data.gd, i)? = gi;
+        let fi = at_mut(&mut data.fd, i)?;
+        fi[1] = f1;
+        fi[2] = f2;
+    }
+    for i in (1..nj).rev() {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let fi = *at(&data.fd, i)?;
+        let k = i - 1;
+        *at_mut(data.dtau.as_mut_slice(), k)? = project(kind, &fi[1]);
+        *at_mut(data.ddtau.as_mut_slice(), k)? = project(kind, &fi[2]);
+        if parent > 0 {
+            let x = *at(&data.li_m_i, i)?;
+            let q1 = *at(v, k)?;
+            let q2 = *at(a, k)?;
+            // fi[0] is already the subtree total of stage 1: transport orders 1 and 2 only.
+            let big = force_derivatives(kind, q1, q2, fi);
+            let fp = at_mut(&mut data.fd, parent)?;
+            fp[1].add_assign(&x.act_force(&big[1]));
+            fp[2].add_assign(&x.act_force(&big[2]));
         }
     }
     Ok(())

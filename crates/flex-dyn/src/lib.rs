@@ -60,7 +60,7 @@ pub use data::Data;
 pub use error::{Cause, DynError, Result};
 pub use high_order::{
     HighOrderOptions, TorqueDerivatives, gravity_derivatives, gravity_jacobian, rnea_derivatives,
-    rnea_derivatives_with, rnea_first_derivative,
+    rnea_derivatives_staged, rnea_derivatives_with, rnea_first_derivative,
 };
 pub use kinematics::{ReferenceFrame, frame_classical_acceleration_bias, frame_jacobian};
 pub use model::{

@@ -13,7 +13,8 @@ use std::cell::Cell;
 use flex_dyn::{
     Data, HighOrderOptions, cholesky, coriolis, crba, forward_dynamics, forward_kinematics,
     gravity, gravity_derivatives, gravity_jacobian, mass_solve_in_place, nonlinear_effects, rnea,
-    rnea_derivatives, rnea_derivatives_with, rnea_first_derivative, samples,
+    rnea_derivatives, rnea_derivatives_staged, rnea_derivatives_with, rnea_first_derivative,
+    samples,
 };
 
 struct Counting;
@@ -61,6 +62,24 @@ fn algorithms_do_not_allocate() {
             gravity: false,
             second_derivative: true,
         };
+        let (mut jb, mut sb) = (v.clone(), v.clone());
+        let staged = |data: &mut Data, jb: &mut [f64], sb: &mut [f64]| {
+            rnea_derivatives_staged(
+                &model,
+                data,
+                &q,
+                &v,
+                &a,
+                jb,
+                sb,
+                |d: &Data, jerk: &mut [f64], snap: &mut [f64]| -> flex_dyn::Result<()> {
+                    jerk.copy_from_slice(d.dtau.as_slice());
+                    snap.copy_from_slice(&a);
+                    Ok(())
+                },
+            )
+            .unwrap();
+        };
         let mut run = |data: &mut Data| {
             rnea(&model, data, &q, &v, &a).unwrap();
             gravity(&model, data, &q).unwrap();
@@ -74,6 +93,7 @@ fn algorithms_do_not_allocate() {
             rnea_derivatives(&model, data, &q, &v, &a, &v, &a).unwrap();
             rnea_derivatives_with(&model, data, &q, &v, &a, &v, Some(&a), nog).unwrap();
             rnea_first_derivative(&model, data, &q, &v, &a, &v).unwrap();
+            staged(data, &mut jb, &mut sb);
             gravity_derivatives(&model, data, &q, &v, &a).unwrap();
             gravity_jacobian(&model, data, &q).unwrap();
             // Error paths must not allocate either.
@@ -94,6 +114,7 @@ fn algorithms_do_not_allocate() {
                 rnea_derivatives(&model, &mut data, &q, &v, &a, &v, &a).unwrap();
                 rnea_derivatives_with(&model, &mut data, &q, &v, &a, &v, Some(&a), nog).unwrap();
                 rnea_first_derivative(&model, &mut data, &q, &v, &a, &v).unwrap();
+                staged(&mut data, &mut jb, &mut sb);
                 gravity_derivatives(&model, &mut data, &q, &v, &a).unwrap();
                 gravity_jacobian(&model, &mut data, &q).unwrap();
                 assert!(rnea(&model, &mut data, &q[1..], &v, &a).is_err());

@@ -11,8 +11,8 @@ use common::{assert_close, robots};
 use flex_dyn::samples::{self, SampleRng};
 use flex_dyn::{
     Data, HighOrderOptions, coriolis, crba, forward_dynamics, gravity, gravity_derivatives,
-    gravity_jacobian, nonlinear_effects, rnea, rnea_derivatives, rnea_derivatives_with,
-    rnea_first_derivative,
+    gravity_jacobian, nonlinear_effects, rnea, rnea_derivatives, rnea_derivatives_staged,
+    rnea_derivatives_with, rnea_first_derivative,
 };
 
 #[test]
@@ -133,6 +133,31 @@ fn high_order_identities() {
         let (t1, d1) = rnea_first_derivative(&model, &mut data, &q, &v, &a, &j).unwrap();
         assert_close("first-order tau", t1.as_slice(), tau.as_slice(), 1e-13);
         assert_close("first-order dtau", d1.as_slice(), dtau.as_slice(), 1e-13);
+        // The staged pass: stage 1 is the first-order pass at zero jerk, the continuation
+        // agrees with the full pass at the jerk and snap the callback sets.
+        let (_, d_zero) = rnea_first_derivative(&model, &mut data, &q, &v, &a, &zero).unwrap();
+        let d_zero = d_zero.clone();
+        let (mut jb, mut sb) = (vec![f64::NAN; n], vec![0.0; n]);
+        let st = rnea_derivatives_staged(
+            &model,
+            &mut data,
+            &q,
+            &v,
+            &a,
+            &mut jb,
+            &mut sb,
+            |d: &Data, jerk: &mut [f64], snap: &mut [f64]| -> flex_dyn::Result<()> {
+                assert!(jerk.iter().all(|x| *x == 0.0), "{name}: jerk zeroed");
+                assert_close("staged stage-1 dtau", d.dtau.as_slice(), d_zero.as_slice(), 1e-13);
+                jerk.copy_from_slice(&j);
+                snap.copy_from_slice(&s);
+                Ok(())
+            },
+        )
+        .unwrap();
+        assert_close("staged tau", st.tau.as_slice(), tau.as_slice(), 1e-13);
+        assert_close("staged dtau", st.dtau.as_slice(), dtau.as_slice(), 1e-12);
+        assert_close("staged ddtau", st.ddtau.as_slice(), ddtau.as_slice(), 1e-12);
         // Gravity-free pass + gravity derivatives = full pass.
         let nog = HighOrderOptions {
             gravity: false,

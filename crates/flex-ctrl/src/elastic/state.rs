@@ -4,7 +4,6 @@
 
 use flex_dyn::{
     Data, Model, cholesky, crba, gravity_derivatives, mass_solve_in_place, nonlinear_effects,
-    rnea_first_derivative,
 };
 use nalgebra::DVector;
 
@@ -179,10 +178,8 @@ pub(crate) struct LinkWork {
     pub data: Data,
     /// q̈ from (1).
     pub qdd: DVector<f64>,
-    /// q⁽³⁾ from the time derivative of (1).
+    /// q⁽³⁾ from the time derivative of (1) (set by the laws' high-order pass).
     pub q3: DVector<f64>,
-    /// Kept at zero.
-    pub zeros: DVector<f64>,
     /// Flexibility torque on the links, K(q − θ).
     pub tau_link: DVector<f64>,
 }
@@ -195,7 +192,6 @@ impl LinkWork {
             data: Data::new(model),
             qdd: DVector::zeros(n),
             q3: DVector::zeros(n),
-            zeros: DVector::zeros(n),
             tau_link: DVector::zeros(n),
         }
     }
@@ -228,36 +224,5 @@ impl LinkWork {
             &self.tau_link,
             &mut self.qdd,
         )
-    }
-
-    /// q⁽³⁾ = M⁻¹(K(θ̇ − q̇) − D_q q̈ − [Ṁq̈ + ṅ]) from the time derivative of (1) without
-    /// spring damping (with D ≠ 0 q⁽³⁾ depends on θ̈, hence on τ; the laws calling this reject
-    /// such drives), where
-    /// Ṁq̈ + ṅ = τ̇_rnea(q, q̇, q̈, 0) (one first-order high-order RNEA pass). Call
-    /// [`Self::link_acceleration`] first. Overwrites `data.tau` with τ_rnea(q, q̇, q̈).
-    pub fn link_jerk(&mut self, robot: &ElasticRobot, s: &ElasticState<'_>) -> Result<()> {
-        let (model, drives) = (&robot.model, &robot.drives);
-        rnea_first_derivative(
-            model,
-            &mut self.data,
-            s.q,
-            s.dq,
-            self.qdd.as_slice(),
-            self.zeros.as_slice(),
-        )?;
-        for (((((out, k), d_q), (v, w)), a), d) in self
-            .q3
-            .as_mut_slice()
-            .iter_mut()
-            .zip(drives.stiffness().as_slice().iter())
-            .zip(drives.link_damping().as_slice().iter())
-            .zip(s.dq.iter().zip(s.dtheta))
-            .zip(self.qdd.as_slice().iter())
-            .zip(self.data.dtau.as_slice().iter())
-        {
-            *out = k * (w - v) - d_q * a - d;
-        }
-        mass_solve_in_place(model, &self.data, self.q3.as_mut_slice())?;
-        Ok(())
     }
 }

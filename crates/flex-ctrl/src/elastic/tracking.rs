@@ -15,7 +15,10 @@
 //! The formulas: from (1), τ_rnea(q, q̇, q̈) + D_q q̇ = K(θ − q); differentiating twice,
 //! θ̈ = q̈ + K⁻¹(τ̈_rnea + D_q q⁽³⁾); substituting in (2) gives the torque above.
 
-use flex_dyn::{Data, Model, rnea_derivatives, rnea_first_derivative};
+use flex_dyn::{
+    Data, Model, mass_solve_in_place, rnea_derivatives, rnea_derivatives_staged,
+    rnea_first_derivative,
+};
 use nalgebra::DVector;
 
 use crate::check::{check_input, check_output, check_size, getters, izip};
@@ -142,11 +145,11 @@ impl FeedbackLinearization {
         s.check(n)?;
         check_input("v", v, n)?;
         self.work.link_acceleration(&self.robot, s)?;
-        if self.gains.order() == 4 {
-            self.work.link_jerk(&self.robot, s)?;
-        }
         self.v.copy_from_slice(v);
-        self.torque(s)
+        if self.gains.order() == 3 {
+            return self.torque_third_order(s, None);
+        }
+        self.torque(s, None)
     }
 
     /// The tracking law: outer loop v from the reference and the state, then the linearizing
@@ -159,23 +162,7 @@ impl FeedbackLinearization {
         if self.gains.order() == 3 {
             return self.torque_third_order(s, Some(r));
         }
-        self.work.link_jerk(&self.robot, s)?;
-        let [k0, k1, k2, k3] = self.gains.gains();
-        let w = &self.work;
-        for (v, (qd, dqd, ddqd, d3qd, d4qd), (q, dq, ddq, d3q), (k0, k1, k2, k3)) in izip!(
-            self.v.as_mut_slice().iter_mut(),
-            izip!(r.q, r.dq, r.ddq, r.d3q, r.d4q),
-            izip!(s.q, s.dq, w.qdd.as_slice().iter(), w.q3.as_slice().iter()),
-            izip!(
-                k0.as_slice().iter(),
-                k1.as_slice().iter(),
-                k2.as_slice().iter(),
-                k3.as_slice().iter()
-            ),
-        ) {
-            *v = d4qd + k3 * (d3qd - d3q) + k2 * (ddqd - ddq) + k1 * (dqd - dq) + k0 * (qd - q);
-        }
-        self.torque(s)
+        self.torque(s, Some(r))
     }
 
     /// The relative-degree-3 law (drives with spring damping, [`Self::new`]): v from the
@@ -233,18 +220,59 @@ impl FeedbackLinearization {
         Ok(&self.tau)
     }
 
-    fn torque(&mut self, s: &ElasticState<'_>) -> Result<&DVector<f64>> {
-        if self.gains.order() == 3 {
-            return self.torque_third_order(s, None);
-        }
-        let d = rnea_derivatives(
-            &self.robot.model,
+    /// The relative-degree-4 law: q⁽³⁾ from the differentiated link equation (1),
+    /// q⁽³⁾ = M⁻¹(K(θ̇ − q̇) − D_q q̈ − τ̇_rnea(q, q̇, q̈, 0)) (the time derivative of (1)), v from
+    /// the reference (or the v already in `self.v` when `r` is `None`), then the torque — all
+    /// in one staged high-order RNEA ([`rnea_derivatives_staged`]: the second-order pass
+    /// continues the first-order one). Needs q̈ and the Cholesky factor of M in `work`.
+    fn torque(&mut self, s: &ElasticState<'_>, r: Option<&Reference<'_>>) -> Result<&DVector<f64>> {
+        let model = &self.robot.model;
+        let dr = &self.robot.drives;
+        let gains = &self.gains;
+        let qdd = &self.work.qdd;
+        let d = rnea_derivatives_staged(
+            model,
             &mut self.work.data,
             s.q,
             s.dq,
-            self.work.qdd.as_slice(),
-            self.work.q3.as_slice(),
-            self.v.as_slice(),
+            qdd.as_slice(),
+            self.work.q3.as_mut_slice(),
+            self.v.as_mut_slice(),
+            |data: &Data, q3: &mut [f64], vin: &mut [f64]| -> Result<()> {
+                for (out, (k, d_q), (v, w), (a, d)) in izip!(
+                    q3.iter_mut(),
+                    izip!(
+                        dr.stiffness().as_slice().iter(),
+                        dr.link_damping().as_slice().iter()
+                    ),
+                    izip!(s.dq, s.dtheta),
+                    izip!(qdd.as_slice().iter(), data.dtau.as_slice().iter())
+                ) {
+                    *out = k * (w - v) - d_q * a - d;
+                }
+                mass_solve_in_place(model, data, q3)?;
+                if let Some(r) = r {
+                    let [k0, k1, k2, k3] = gains.gains();
+                    for (v, (qd, dqd, ddqd, d3qd, d4qd), (q, dq, ddq, d3q), (k0, k1, k2, k3)) in izip!(
+                        vin.iter_mut(),
+                        izip!(r.q, r.dq, r.ddq, r.d3q, r.d4q),
+                        izip!(s.q, s.dq, qdd.as_slice().iter(), q3.iter()),
+                        izip!(
+                            k0.as_slice().iter(),
+                            k1.as_slice().iter(),
+                            k2.as_slice().iter(),
+                            k3.as_slice().iter()
+                        ),
+                    ) {
+                        *v = d4qd
+                            + k3 * (d3qd - d3q)
+                            + k2 * (ddqd - ddq)
+                            + k1 * (dqd - dq)
+                            + k0 * (qd - q);
+                    }
+                }
+                Ok(())
+            },
         )?;
         let dr = &self.robot.drives;
         for (t, (b, k, d_q, d_th), (v, w, qdd, q3), (tau, ddtau)) in izip!(
