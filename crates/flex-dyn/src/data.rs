@@ -94,6 +94,13 @@ pub struct Data {
     /// Scratch joint indices (size `njoints`): a support path, leaf to root
     /// ([`crate::frame_jacobian`]).
     pub(crate) path: Vec<usize>,
+    /// First mass moment hᵢ = Σⱼ mⱼcⱼ of the subtree of body `i` (cⱼ its centres of mass)
+    /// and its first two time derivatives, in frame `i` [kg·m, kg·m/s, kg·m/s²], size
+    /// `njoints` ([`crate::gravity_derivatives`] scratch).
+    pub(crate) mass_moments: Vec<[Vec3; 3]>,
+    /// Mass of the subtree of body `i` [kg], size `njoints` ([`crate::gravity_derivatives`]
+    /// scratch).
+    pub(crate) subtree_mass: Vec<f64>,
 }
 
 impl Data {
@@ -142,6 +149,8 @@ impl Data {
             placements_model: None,
             unit: DVector::zeros(nv),
             path: vec![0; nj],
+            mass_moments: vec![[Vec3::zeros(); 3]; nj],
+            subtree_mass: vec![0.0; nj],
         }
     }
 

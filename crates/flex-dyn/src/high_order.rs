@@ -582,7 +582,8 @@ fn high_order_continue(
 
 /// g, ġ, g̈ of g(q(t)) along a motion through (q, q̇, q̈) = (`q`, `v`, `a`), in O(n):
 /// ġ = ∂g/∂q q̇, g̈ = ∂g/∂q q̈ + q̇ᵀ ∂²g/∂q² q̇ (DESIGN §3; the ġ, g̈ of eq. (13) of
-/// 000_daacad520e10b47d.txt). Writes `data.g`, `data.dg`, `data.ddg`.
+/// 000_daacad520e10b47d.txt), from the subtree mass moments (`gravity_moments`). Writes
+/// `data.g`, `data.dg`, `data.ddg` (and the scratch `data.gd`).
 pub fn gravity_derivatives<'d>(
     model: &Model,
     data: &'d mut Data,
@@ -596,12 +597,97 @@ pub fn gravity_derivatives<'d>(
     check_vec("v", v, nv)?;
     check_vec("a", a, nv)?;
     update_placements(model, data, q);
-    gravity_chain::<3>(model, data, v, Some(a))?;
+    gravity_moments(model, data, v, a)?;
     check_out("g (gravity_derivatives result)", data.g.as_slice())?;
     check_out("dg (gravity_derivatives result)", data.dg.as_slice())?;
     check_out("ddg (gravity_derivatives result)", data.ddg.as_slice())?;
     let d: &'d Data = data;
     Ok((&d.g, &d.dg, &d.ddg))
+}
+
+/// g, ġ, g̈ for [`gravity_derivatives`] (placements already updated) from the subtree first
+/// mass moments instead of spatial forces. The weight of the subtree of body `i` in frame `i`
+/// is the force `(hᵢ × γᵢ, mᵢγᵢ)`, with mᵢ its mass and hᵢ = Σⱼ mⱼcⱼ its first mass moment
+/// (cⱼ the centres of mass in frame `i`), so gᵢ = Sᵢᵀ of it: `uᵢ·(hᵢ × γᵢ)` for a revolute
+/// joint, `mᵢ uᵢ·γᵢ` for a prismatic one (DESIGN §3; the g of eq. (13) of
+/// 000_daacad520e10b47d.txt), and ġ, g̈ follow by the product rule from the component
+/// derivatives γ′, γ″ (forward, as in the module docs) and h′, h″ (backward: a revolute child
+/// adds `R[h, h′ + q̇ u×h, h″ + 2q̇ u×h′ + q̈ u×h + q̇² u×(u×h)]` and m·p to order 0, a
+/// prismatic one `R[h, h′ + m u q̇, h″ + m u q̈]` and m·p). Writes `data.g`, `data.dg`,
+/// `data.ddg`, `data.gd`, `data.mass_moments`, `data.subtree_mass`.
+fn gravity_moments(model: &Model, data: &mut Data, v: &[f64], a: &[f64]) -> Result<()> {
+    let nj = model.njoints();
+    *at_mut(&mut data.gd, 0)? = [
+        root_acceleration(model).linear,
+        Vec3::zeros(),
+        Vec3::zeros(),
+    ];
+    for i in 1..nj {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let rt = at(&data.li_m_i, i)?.rotation.transpose();
+        let k = i - 1;
+        let q1 = *at(v, k)?;
+        let q2 = *at(a, k)?;
+        let [g0, g1, g2] = *at(&data.gd, parent)?;
+        let gi = gravity_chain_derivatives(kind, q1, q2, [rt * g0, rt * g1, rt * g2]);
+        *at_mut(&mut data.gd, i)? = gi;
+        let inertia = at(&model.inertias, i)?;
+        *at_mut(&mut data.mass_moments, i)? =
+            [inertia.com * inertia.mass, Vec3::zeros(), Vec3::zeros()];
+        *at_mut(&mut data.subtree_mass, i)? = inertia.mass;
+    }
+    for i in (1..nj).rev() {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let k = i - 1;
+        let [h0, h1, h2] = *at(&data.mass_moments, i)?;
+        let m = *at(&data.subtree_mass, i)?;
+        let [y0, y1, y2] = *at(&data.gd, i)?;
+        let (g, dg, ddg) = match kind {
+            JointKind::Revolute { axis } => {
+                // u·(h × γ) = h·(γ × u).
+                let e0 = y0.cross(axis);
+                let e1 = y1.cross(axis);
+                let e2 = y2.cross(axis);
+                (
+                    h0.dot(&e0),
+                    h1.dot(&e0) + h0.dot(&e1),
+                    h2.dot(&e0) + 2.0 * h1.dot(&e1) + h0.dot(&e2),
+                )
+            }
+            JointKind::Prismatic { axis } => {
+                (m * axis.dot(&y0), m * axis.dot(&y1), m * axis.dot(&y2))
+            }
+        };
+        *at_mut(data.g.as_mut_slice(), k)? = g;
+        *at_mut(data.dg.as_mut_slice(), k)? = dg;
+        *at_mut(data.ddg.as_mut_slice(), k)? = ddg;
+        if parent > 0 {
+            let x = *at(&data.li_m_i, i)?;
+            let q1 = *at(v, k)?;
+            let q2 = *at(a, k)?;
+            let [k1, k2] = match kind {
+                JointKind::Revolute { axis } => {
+                    let uh0 = axis.cross(&h0);
+                    let uh1 = axis.cross(&h1);
+                    let uuh0 = axis.cross(&uh0);
+                    [
+                        h1 + uh0 * q1,
+                        h2 + uh1 * (2.0 * q1) + uh0 * q2 + uuh0 * (q1 * q1),
+                    ]
+                }
+                JointKind::Prismatic { axis } => [h1 + axis * (m * q1), h2 + axis * (m * q2)],
+            };
+            let hp = at_mut(&mut data.mass_moments, parent)?;
+            let [p0, p1, p2] = hp;
+            *p0 += x.rotation * h0 + x.translation * m;
+            *p1 += x.rotation * k1;
+            *p2 += x.rotation * k2;
+            *at_mut(&mut data.subtree_mass, parent)? += m;
+        }
+    }
+    Ok(())
 }
 
 /// The gravity recursion up to order `N − 1` (N = 2: g, ġ; N = 3: g, ġ, g̈), placements
