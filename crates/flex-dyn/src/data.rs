@@ -101,6 +101,10 @@ pub struct Data {
     /// Mass of the subtree of body `i` [kg], size `njoints` ([`crate::gravity_derivatives`]
     /// scratch).
     pub(crate) subtree_mass: Vec<f64>,
+    /// Per-body intermediates of the first stage of [`crate::rnea_derivatives_staged`], in
+    /// frame `i`: `([Ŝz₀, Ŝz₁, Ŝ²z₀], [Iᵢvᵢ, Iᵢv′ᵢ, local f′ᵢ at zero jerk])` with
+    /// zₖ = X⁻¹v_λ⁽ᵏ⁾ and Ŝ = Sᵢ× (module docs of `high_order`), size `njoints`.
+    pub(crate) staged: Vec<([Motion; 3], [Force; 3])>,
 }
 
 impl Data {
@@ -151,6 +155,7 @@ impl Data {
             path: vec![0; nj],
             mass_moments: vec![[Vec3::zeros(); 3]; nj],
             subtree_mass: vec![0.0; nj],
+            staged: vec![([Motion::ZERO; 3], [Force::ZERO; 3]); nj],
         }
     }
 

@@ -172,8 +172,9 @@ pub fn rnea_first_derivative<'d>(
 ///    zero jerk) in `data.tau`, `data.dtau`; `jerk` is zeroed first;
 /// 2. `rates(data, jerk, snap)` sets q⁽³⁾ and q⁽⁴⁾ (it may read `data.tau`, `data.dtau`,
 ///    and the Cholesky factor `data.chol` of an earlier [`crate::cholesky`]);
-/// 3. the second-order continuation at (q, q̇, q̈, q⁽³⁾, q⁽⁴⁾): v, v′, γ, γ′ and the
-///    subtree forces f of stage 1 are reused, only v″, v‴, γ″, f′, f″ are computed.
+/// 3. the second-order continuation at (q, q̇, q̈, q⁽³⁾, q⁽⁴⁾): v, v′, γ, γ′, γ″, the
+///    subtree forces f and the per-body products of stage 1 are reused, only v″, v‴, f′, f″
+///    are computed.
 ///
 /// On return `data.tau`, `data.dtau`, `data.ddtau` are those of
 /// `rnea_derivatives(q, v, a, jerk, snap)` (to rounding). With gravity. Allocation free.
@@ -210,7 +211,7 @@ where
         .into());
     }
     jerk.fill(0.0);
-    high_order_unchecked(model, data, q, [v, a, jerk], None, true)?;
+    staged_first(model, data, q, v, a)?;
     check_out("tau (rnea_derivatives_staged result)", data.tau.as_slice())?;
     check_out("dtau (rnea_derivatives_staged, zero jerk)", data.dtau.as_slice())?;
     rates(data, jerk, snap)?;
@@ -485,14 +486,86 @@ pub(crate) fn high_order_unchecked(
     Ok(())
 }
 
-/// Stage 3 of [`rnea_derivatives_staged`]: after the first-order pass of
-/// [`high_order_unchecked`] at (q, q̇, q̈, 0) with gravity (which left v, v′ in `data.vd`,
-/// γ, γ′ in `data.gd` and the subtree forces f in `data.fd[i][0]`), the second-order
-/// recursion at `rates = [q̇, q̈, q⁽³⁾]`, `snap = q⁽⁴⁾`. From the stored velocities,
-/// `z₀ = X⁻¹v_λ = vᵢ − Sᵢq̇ᵢ` and `z₁ = X⁻¹v′_λ = v′ᵢ − Sᵢq̈ᵢ + q̇ᵢŜz₀` (inverting `y′` of the
-/// module docs), so only `z₂`, `z₃` are transformed; likewise `Rᵀγ_λ = γᵢ`,
-/// `Rᵀγ′_λ = γ′ᵢ + q̇ᵢ Ŝγᵢ`. Writes `data.dtau` (at q⁽³⁾), `data.ddtau`, `data.vd`,
-/// `data.gd`, `data.fd`; `data.tau` stays.
+/// Stage 1 of [`rnea_derivatives_staged`]: the first-order pass of [`high_order_unchecked`]
+/// at (q, q̇, q̈, 0) with gravity (same operations, so the same τ, τ̇₀), which also computes γ″
+/// (it depends on q̇, q̈ only) and keeps, per body, `[Ŝz₀, Ŝz₁, Ŝ²z₀]`, `Iv`, `Iv′` and the
+/// local f′ at zero jerk in `data.staged` for [`high_order_continue`].
+#[allow(clippy::indexing_slicing)] // constant indices into fixed-size arrays only
+fn staged_first(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a: &[f64]) -> Result<()> {
+    update_placements(model, data, q);
+    let nj = model.njoints();
+    *at_mut(&mut data.vd, 0)? = [Motion::ZERO; 4];
+    *at_mut(&mut data.gd, 0)? = [
+        root_acceleration(model).linear,
+        Vec3::zeros(),
+        Vec3::zeros(),
+    ];
+    for i in 1..nj {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let x = *at(&data.li_m_i, i)?;
+        let k = i - 1;
+        let q1 = *at(v, k)?;
+        let q2 = *at(a, k)?;
+        let s = subspace(kind, 1.0);
+        let vp = *at(&data.vd, parent)?;
+        let gp = *at(&data.gd, parent)?;
+        let inertia = at(&model.inertias, i)?;
+        let z0 = x.act_inv_motion(&vp[0]);
+        let z1 = x.act_inv_motion(&vp[1]);
+        let z2 = x.act_inv_motion(&vp[2]);
+        let sz0 = s_cross(kind, &z0);
+        let sz1 = s_cross(kind, &z1);
+        let ssz0 = s_cross(kind, &sz0);
+        let v0 = z0.add_scaled(q1, &s);
+        let v1 = z1.add_scaled(-q1, &sz0).add_scaled(q2, &s);
+        let v2 = z2
+            .add_scaled(-2.0 * q1, &sz1)
+            .add_scaled(-q2, &sz0)
+            .add_scaled(q1 * q1, &ssz0);
+        let rt = x.rotation.transpose();
+        let gi = gravity_chain_derivatives(kind, q1, q2, [rt * gp[0], rt * gp[1], rt * gp[2]]);
+        let h0 = inertia.mul_motion(&v0);
+        let h1 = inertia.mul_motion(&v1);
+        let f0 = inertia
+            .mul_motion(&with_gravity_term(&v1, &gi[0]))
+            .add(&v0.cross_force(&h0));
+        let f1 = inertia
+            .mul_motion(&with_gravity_term(&v2, &gi[1]))
+            .add(&v1.cross_force(&h0))
+            .add(&v0.cross_force(&h1));
+        *at_mut(&mut data.vd, i)? = [v0, v1, v2, Motion::ZERO];
+        *at_mut(&mut data.gd, i)? = gi;
+        *at_mut(&mut data.fd, i)? = [f0, f1, Force::ZERO];
+        *at_mut(&mut data.staged, i)? = ([sz0, sz1, ssz0], [h0, h1, f1]);
+    }
+    for i in (1..nj).rev() {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let fi = *at(&data.fd, i)?;
+        let k = i - 1;
+        *at_mut(data.tau.as_mut_slice(), k)? = project(kind, &fi[0]);
+        *at_mut(data.dtau.as_mut_slice(), k)? = project(kind, &fi[1]);
+        if parent > 0 {
+            let x = *at(&data.li_m_i, i)?;
+            let q1 = *at(v, k)?;
+            let q2 = *at(a, k)?;
+            let big = force_derivatives(kind, q1, q2, [fi[0], fi[1]]);
+            let fp = at_mut(&mut data.fd, parent)?;
+            for (dst, src) in fp.iter_mut().zip(&big) {
+                dst.add_assign(&x.act_force(src));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Stage 3 of [`rnea_derivatives_staged`]: after [`staged_first`] (v, v′, v″ at zero jerk in
+/// `data.vd`, γ, γ′, γ″ in `data.gd`, the subtree forces f in `data.fd[i][0]`, the per-body
+/// intermediates in `data.staged`), the second-order recursion at `rates = [q̇, q̈, q⁽³⁾]`,
+/// `snap = q⁽⁴⁾`: only z₂ = X⁻¹v″_λ and z₃ = X⁻¹v‴_λ are transformed (module docs for y″, y‴),
+/// and the local f′ is the stage-1 one plus I(v″ − v″|₀), f′ being linear in v″.
+/// Writes `data.dtau` (at q⁽³⁾), `data.ddtau`, `data.vd`, `data.fd`; `data.tau` stays.
 #[allow(clippy::indexing_slicing)] // constant indices into fixed-size arrays only
 fn high_order_continue(
     model: &Model,
@@ -514,47 +587,35 @@ fn high_order_continue(
         let s = subspace(kind, 1.0);
         let old = *at(&data.vd, i)?;
         let vp = *at(&data.vd, parent)?;
-        let z0 = old[0].add_scaled(-q1, &s);
-        let z1 = old[1]
-            .add_scaled(-q2, &s)
-            .add_scaled(q1, &s_cross(kind, &z0));
-        let z = [
-            z0,
-            z1,
-            x.act_inv_motion(&vp[2]),
-            x.act_inv_motion(&vp[3]),
-        ];
-        let y = motion_derivatives(kind, [q1, q2, q3], z);
-        let vi = [
-            old[0],
-            old[1],
-            y[2].add_scaled(q3, &s),
-            y[3].add_scaled(q4, &s),
-        ];
-        let gold = *at(&data.gd, i)?;
-        let gp2 = at(&data.gd, parent)?[2];
-        let zg1 = match kind {
-            JointKind::Revolute { axis } => gold[1] + axis.cross(&gold[0]) * q1,
-            JointKind::Prismatic { .. } => gold[1],
-        };
-        let g =
-            gravity_chain_derivatives(kind, q1, q2, [gold[0], zg1, x.rotation.transpose() * gp2]);
-        let gi = [gold[0], gold[1], g[2]];
+        let ([sz0, sz1, ssz0], [h0, h1, f1_zero]) = *at(&data.staged, i)?;
+        let z2 = x.act_inv_motion(&vp[2]);
+        let z3 = x.act_inv_motion(&vp[3]);
+        let sz2 = s_cross(kind, &z2);
+        let ssz1 = s_cross(kind, &sz1);
+        let sssz0 = s_cross(kind, &ssz0);
+        let v2 = z2
+            .add_scaled(-2.0 * q1, &sz1)
+            .add_scaled(-q2, &sz0)
+            .add_scaled(q1 * q1, &ssz0)
+            .add_scaled(q3, &s);
+        let v3 = z3
+            .add_scaled(-3.0 * q1, &sz2)
+            .add_scaled(-3.0 * q2, &sz1)
+            .add_scaled(3.0 * q1 * q1, &ssz1)
+            .add_scaled(-q3, &sz0)
+            .add_scaled(3.0 * q1 * q2, &ssz0)
+            .add_scaled(-q1 * q1 * q1, &sssz0)
+            .add_scaled(q4, &s);
+        let g2 = at(&data.gd, i)?[2];
         let inertia = at(&model.inertias, i)?;
-        let h0 = inertia.mul_motion(&vi[0]);
-        let h1 = inertia.mul_motion(&vi[1]);
-        let h2 = inertia.mul_motion(&vi[2]);
-        let f1 = inertia
-            .mul_motion(&with_gravity_term(&vi[2], &gi[1]))
-            .add(&vi[1].cross_force(&h0))
-            .add(&vi[0].cross_force(&h1));
+        let h2 = inertia.mul_motion(&v2);
+        let f1 = f1_zero.add(&inertia.mul_motion(&v2.add_scaled(-1.0, &old[2])));
         let f2 = inertia
-            .mul_motion(&with_gravity_term(&vi[3], &gi[2]))
-            .add(&vi[2].cross_force(&h0))
-            .add_scaled(2.0, &vi[1].cross_force(&h1))
-            .add(&vi[0].cross_force(&h2));
-        *at_mut(&mut data.vd, i)? = vi;
-        *at_mut(&mut data.gd, i)? = gi;
+            .mul_motion(&with_gravity_term(&v3, &g2))
+            .add(&v2.cross_force(&h0))
+            .add_scaled(2.0, &old[1].cross_force(&h1))
+            .add(&old[0].cross_force(&h2));
+        *at_mut(&mut data.vd, i)? = [old[0], old[1], v2, v3];
         let fi = at_mut(&mut data.fd, i)?;
         fi[1] = f1;
         fi[2] = f2;
