@@ -2,9 +2,7 @@
 //! model (1–2) of 000_daacad520e10b47d.txt derives from it: q̈ from the link equation (1)
 //! and q⁽³⁾ from its time derivative.
 
-use flex_dyn::{
-    Data, Model, cholesky, crba, gravity_derivatives, mass_solve_in_place, nonlinear_effects,
-};
+use flex_dyn::{Data, Model, forward_dynamics, gravity_derivatives};
 use nalgebra::DVector;
 
 use crate::check::{at, check_input, check_output, izip, split_blocks};
@@ -63,8 +61,10 @@ impl ElasticState<'_> {
 
 /// The link acceleration q̈ = M(q)⁻¹(−c(q, q̇) − g(q) − D_q q̇ − τ_link) of the link equation
 /// ((22), (31), (44) of 000_daacad520e10b47d.txt, n-DoF), τ_link being the total
-/// flexibility torque on each joint. Leaves c + g in `data.nle`, M in `data.m` and its
-/// Cholesky factor in `data.chol`. Allocation free.
+/// flexibility torque on each joint: the forward dynamics of the rigid links
+/// ([`forward_dynamics`]: one RNEA, CRBA and Cholesky, argument checks once) under the joint
+/// torque −D_q q̇ − τ_link, which `qdd` holds on the way in. Leaves c + g in `data.tau`, M
+/// in `data.m` and its Cholesky factor in `data.chol`. Allocation free.
 pub(crate) fn link_acceleration(
     model: &Model,
     data: &mut Data,
@@ -74,20 +74,17 @@ pub(crate) fn link_acceleration(
     tau_link: &DVector<f64>,
     qdd: &mut DVector<f64>,
 ) -> Result<()> {
-    nonlinear_effects(model, data, q, dq)?;
-    for ((((out, nle), d), v), t) in qdd
+    for (((out, d), v), t) in qdd
         .as_mut_slice()
         .iter_mut()
-        .zip(data.nle.as_slice().iter())
         .zip(d_q.as_slice().iter())
         .zip(dq)
         .zip(tau_link.as_slice().iter())
     {
-        *out = -nle - d * v - t;
+        *out = -d * v - t;
     }
-    crba(model, data, q)?;
-    cholesky(model, data)?;
-    mass_solve_in_place(model, data, qdd.as_mut_slice())?;
+    let ddq = forward_dynamics(model, data, q, dq, qdd.as_slice())?;
+    qdd.copy_from(ddq);
     check_output("link acceleration", qdd)
 }
 
