@@ -99,6 +99,17 @@ pub struct Data {
     /// Scratch joint indices (size `njoints`): a support path, leaf to root
     /// ([`crate::frame_jacobian`]).
     pub(crate) path: Vec<usize>,
+    /// First mass moment hᵢ = Σⱼ mⱼcⱼ of the subtree of body `i` (cⱼ its centres of mass)
+    /// and its first two time derivatives, in frame `i` [kg·m, kg·m/s, kg·m/s²], size
+    /// `njoints` ([`crate::gravity_derivatives`] scratch).
+    pub(crate) mass_moments: Vec<[Vec3; 3]>,
+    /// Mass of the subtree of body `i` [kg], size `njoints` ([`crate::gravity_derivatives`]
+    /// scratch).
+    pub(crate) subtree_mass: Vec<f64>,
+    /// Per-body intermediates of the first stage of [`crate::rnea_derivatives_staged`], in
+    /// frame `i`: `([Ŝz₀, Ŝz₁, Ŝ²z₀], [Iᵢvᵢ, Iᵢv′ᵢ, local f′ᵢ at zero jerk])` with
+    /// zₖ = X⁻¹v_λ⁽ᵏ⁾ and Ŝ = Sᵢ× (module docs of `high_order`), size `njoints`.
+    pub(crate) staged: Vec<([Motion; 3], [Force; 3])>,
 }
 
 impl Data {
@@ -147,6 +158,9 @@ impl Data {
             placements_q: vec![0.0; nv],
             placements_model: None,
             path: vec![0; nj],
+            mass_moments: vec![[Vec3::zeros(); 3]; nj],
+            subtree_mass: vec![0.0; nj],
+            staged: vec![([Motion::ZERO; 3], [Force::ZERO; 3]); nj],
         }
     }
 

@@ -161,6 +161,86 @@ pub fn rnea_first_derivative<'d>(
     Ok((r.tau, r.dtau))
 }
 
+/// τ, τ̇, τ̈ along a motion whose q⁽³⁾ and q⁽⁴⁾ are functions of the first-order result, as
+/// in feedback linearization of elastic joints (001 slides, "Feedback linearization": q⁽³⁾
+/// from the differentiated link equation (1), which needs τ̇_rnea(q, q̇, q̈, 0), then
+/// q⁽⁴⁾ = v from the outer loop) — the high-order RNEA of [`rnea_derivatives`] (001 slides,
+/// "Recursive numerical Newton–Euler algorithm"; DESIGN §3) run in two stages that share
+/// the forward recursion:
+///
+/// 1. τ and τ̇₀ = τ̇(q, q̇, q̈, 0) (one first-order pass, as [`rnea_first_derivative`] with
+///    zero jerk) in `data.tau`, `data.dtau`; `jerk` is zeroed first;
+/// 2. `rates(data, jerk, snap)` sets q⁽³⁾ and q⁽⁴⁾ (it may read `data.tau`, `data.dtau`,
+///    and the Cholesky factor `data.chol` of an earlier [`crate::cholesky`]);
+/// 3. the second-order continuation at (q, q̇, q̈, q⁽³⁾, q⁽⁴⁾): v, v′, γ, γ′, γ″, the
+///    subtree forces f and the per-body products of stage 1 are reused, only v″, v‴, f′, f″
+///    are computed.
+///
+/// On return `data.tau`, `data.dtau`, `data.ddtau` are those of
+/// `rnea_derivatives(q, v, a, jerk, snap)` (to rounding). With gravity. Allocation free.
+///
+/// # Errors
+/// Sizes that do not fit or non-finite results ([`crate::DynError`], converted into `E`), and
+/// any error of `rates`.
+#[allow(clippy::too_many_arguments)]
+pub fn rnea_derivatives_staged<'d, E, F>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    jerk: &mut [f64],
+    snap: &mut [f64],
+    rates: F,
+) -> core::result::Result<TorqueDerivatives<'d>, E>
+where
+    E: From<crate::DynError>,
+    F: FnOnce(&Data, &mut [f64], &mut [f64]) -> core::result::Result<(), E>,
+{
+    data.check(model)?;
+    let nv = model.nv();
+    check_vec("q", q, nv)?;
+    check_vec("v", v, nv)?;
+    check_vec("a", a, nv)?;
+    if jerk.len() != nv || snap.len() != nv {
+        return Err(crate::DynError::DimensionMismatch {
+            what: "jerk/snap buffers",
+            expected: nv,
+            got: if jerk.len() != nv {
+                jerk.len()
+            } else {
+                snap.len()
+            },
+        }
+        .into());
+    }
+    jerk.fill(0.0);
+    staged_first(model, data, q, v, a)?;
+    check_out("tau (rnea_derivatives_staged result)", data.tau.as_slice())?;
+    check_out(
+        "dtau (rnea_derivatives_staged, zero jerk)",
+        data.dtau.as_slice(),
+    )?;
+    rates(data, jerk, snap)?;
+    check_vec("jerk", jerk, nv)?;
+    check_vec("snap", snap, nv)?;
+    high_order_continue(model, data, [v, a, jerk], snap)?;
+    check_out(
+        "dtau (rnea_derivatives_staged result)",
+        data.dtau.as_slice(),
+    )?;
+    check_out(
+        "ddtau (rnea_derivatives_staged result)",
+        data.ddtau.as_slice(),
+    )?;
+    let d: &'d Data = data;
+    Ok(TorqueDerivatives {
+        tau: &d.tau,
+        dtau: &d.dtau,
+        ddtau: &d.ddtau,
+    })
+}
+
 /// `Sᵢ × m` (spatial cross product by the unit joint motion), skipping the zero half of S.
 #[inline(always)]
 fn s_cross(kind: &JointKind, m: &Motion) -> Motion {
@@ -419,9 +499,165 @@ pub(crate) fn high_order_unchecked(
     Ok(())
 }
 
+/// Stage 1 of [`rnea_derivatives_staged`]: the first-order pass of [`high_order_unchecked`]
+/// at (q, q̇, q̈, 0) with gravity (same operations, so the same τ, τ̇₀), which also computes γ″
+/// (it depends on q̇, q̈ only) and keeps, per body, `[Ŝz₀, Ŝz₁, Ŝ²z₀]`, `Iv`, `Iv′` and the
+/// local f′ at zero jerk in `data.staged` for [`high_order_continue`].
+#[allow(clippy::indexing_slicing)] // constant indices into fixed-size arrays only
+fn staged_first(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a: &[f64]) -> Result<()> {
+    update_placements(model, data, q);
+    let nj = model.njoints();
+    *at_mut(&mut data.vd, 0)? = [Motion::ZERO; 4];
+    *at_mut(&mut data.gd, 0)? = [
+        root_acceleration(model).linear,
+        Vec3::zeros(),
+        Vec3::zeros(),
+    ];
+    for i in 1..nj {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let x = *at(&data.li_m_i, i)?;
+        let k = i - 1;
+        let q1 = *at(v, k)?;
+        let q2 = *at(a, k)?;
+        let s = subspace(kind, 1.0);
+        let vp = *at(&data.vd, parent)?;
+        let gp = *at(&data.gd, parent)?;
+        let inertia = at(&model.inertias, i)?;
+        let z0 = x.act_inv_motion(&vp[0]);
+        let z1 = x.act_inv_motion(&vp[1]);
+        let z2 = x.act_inv_motion(&vp[2]);
+        let sz0 = s_cross(kind, &z0);
+        let sz1 = s_cross(kind, &z1);
+        let ssz0 = s_cross(kind, &sz0);
+        let v0 = z0.add_scaled(q1, &s);
+        let v1 = z1.add_scaled(-q1, &sz0).add_scaled(q2, &s);
+        let v2 = z2
+            .add_scaled(-2.0 * q1, &sz1)
+            .add_scaled(-q2, &sz0)
+            .add_scaled(q1 * q1, &ssz0);
+        let rt = x.rotation.transpose();
+        let gi = gravity_chain_derivatives(kind, q1, q2, [rt * gp[0], rt * gp[1], rt * gp[2]]);
+        let h0 = inertia.mul_motion(&v0);
+        let h1 = inertia.mul_motion(&v1);
+        let f0 = inertia
+            .mul_motion(&with_gravity_term(&v1, &gi[0]))
+            .add(&v0.cross_force(&h0));
+        let f1 = inertia
+            .mul_motion(&with_gravity_term(&v2, &gi[1]))
+            .add(&v1.cross_force(&h0))
+            .add(&v0.cross_force(&h1));
+        *at_mut(&mut data.vd, i)? = [v0, v1, v2, Motion::ZERO];
+        *at_mut(&mut data.gd, i)? = gi;
+        *at_mut(&mut data.fd, i)? = [f0, f1, Force::ZERO];
+        *at_mut(&mut data.staged, i)? = ([sz0, sz1, ssz0], [h0, h1, f1]);
+    }
+    for i in (1..nj).rev() {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let fi = *at(&data.fd, i)?;
+        let k = i - 1;
+        *at_mut(data.tau.as_mut_slice(), k)? = project(kind, &fi[0]);
+        *at_mut(data.dtau.as_mut_slice(), k)? = project(kind, &fi[1]);
+        if parent > 0 {
+            let x = *at(&data.li_m_i, i)?;
+            let q1 = *at(v, k)?;
+            let q2 = *at(a, k)?;
+            let big = force_derivatives(kind, q1, q2, [fi[0], fi[1]]);
+            let fp = at_mut(&mut data.fd, parent)?;
+            for (dst, src) in fp.iter_mut().zip(&big) {
+                dst.add_assign(&x.act_force(src));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Stage 3 of [`rnea_derivatives_staged`]: after [`staged_first`] (v, v′, v″ at zero jerk in
+/// `data.vd`, γ, γ′, γ″ in `data.gd`, the subtree forces f in `data.fd[i][0]`, the per-body
+/// intermediates in `data.staged`), the second-order recursion at `rates = [q̇, q̈, q⁽³⁾]`,
+/// `snap = q⁽⁴⁾`: only z₂ = X⁻¹v″_λ and z₃ = X⁻¹v‴_λ are transformed (module docs for y″, y‴),
+/// and the local f′ is the stage-1 one plus I(v″ − v″|₀), f′ being linear in v″.
+/// Writes `data.dtau` (at q⁽³⁾), `data.ddtau`, `data.vd`, `data.fd`; `data.tau` stays.
+#[allow(clippy::indexing_slicing)] // constant indices into fixed-size arrays only
+fn high_order_continue(
+    model: &Model,
+    data: &mut Data,
+    rates: [&[f64]; 3],
+    snap: &[f64],
+) -> Result<()> {
+    let [v, a, jerk] = rates;
+    let nj = model.njoints();
+    for i in 1..nj {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let x = *at(&data.li_m_i, i)?;
+        let k = i - 1;
+        let q1 = *at(v, k)?;
+        let q2 = *at(a, k)?;
+        let q3 = *at(jerk, k)?;
+        let q4 = *at(snap, k)?;
+        let s = subspace(kind, 1.0);
+        let old = *at(&data.vd, i)?;
+        let vp = *at(&data.vd, parent)?;
+        let ([sz0, sz1, ssz0], [h0, h1, f1_zero]) = *at(&data.staged, i)?;
+        let z2 = x.act_inv_motion(&vp[2]);
+        let z3 = x.act_inv_motion(&vp[3]);
+        let sz2 = s_cross(kind, &z2);
+        let ssz1 = s_cross(kind, &sz1);
+        let sssz0 = s_cross(kind, &ssz0);
+        let v2 = z2
+            .add_scaled(-2.0 * q1, &sz1)
+            .add_scaled(-q2, &sz0)
+            .add_scaled(q1 * q1, &ssz0)
+            .add_scaled(q3, &s);
+        let v3 = z3
+            .add_scaled(-3.0 * q1, &sz2)
+            .add_scaled(-3.0 * q2, &sz1)
+            .add_scaled(3.0 * q1 * q1, &ssz1)
+            .add_scaled(-q3, &sz0)
+            .add_scaled(3.0 * q1 * q2, &ssz0)
+            .add_scaled(-q1 * q1 * q1, &sssz0)
+            .add_scaled(q4, &s);
+        let g2 = at(&data.gd, i)?[2];
+        let inertia = at(&model.inertias, i)?;
+        let h2 = inertia.mul_motion(&v2);
+        let f1 = f1_zero.add(&inertia.mul_motion(&v2.add_scaled(-1.0, &old[2])));
+        let f2 = inertia
+            .mul_motion(&with_gravity_term(&v3, &g2))
+            .add(&v2.cross_force(&h0))
+            .add_scaled(2.0, &old[1].cross_force(&h1))
+            .add(&old[0].cross_force(&h2));
+        *at_mut(&mut data.vd, i)? = [old[0], old[1], v2, v3];
+        let fi = at_mut(&mut data.fd, i)?;
+        fi[1] = f1;
+        fi[2] = f2;
+    }
+    for i in (1..nj).rev() {
+        let parent = *at(&model.parents, i)?;
+        let kind = at(&model.kinds, i)?;
+        let fi = *at(&data.fd, i)?;
+        let k = i - 1;
+        *at_mut(data.dtau.as_mut_slice(), k)? = project(kind, &fi[1]);
+        *at_mut(data.ddtau.as_mut_slice(), k)? = project(kind, &fi[2]);
+        if parent > 0 {
+            let x = *at(&data.li_m_i, i)?;
+            let q1 = *at(v, k)?;
+            let q2 = *at(a, k)?;
+            // fi[0] is already the subtree total of stage 1: transport orders 1 and 2 only.
+            let big = force_derivatives(kind, q1, q2, fi);
+            let fp = at_mut(&mut data.fd, parent)?;
+            fp[1].add_assign(&x.act_force(&big[1]));
+            fp[2].add_assign(&x.act_force(&big[2]));
+        }
+    }
+    Ok(())
+}
+
 /// g, ġ, g̈ of g(q(t)) along a motion through (q, q̇, q̈) = (`q`, `v`, `a`), in O(n):
 /// ġ = ∂g/∂q q̇, g̈ = ∂g/∂q q̈ + q̇ᵀ ∂²g/∂q² q̇ (DESIGN §3; the ġ, g̈ of eq. (13) of
-/// 000_daacad520e10b47d.txt). Writes `data.g`, `data.dg`, `data.ddg`.
+/// 000_daacad520e10b47d.txt), from the subtree mass moments (`gravity_moments`). Writes
+/// `data.g`, `data.dg`, `data.ddg` (and the scratch `data.gd`).
 pub fn gravity_derivatives<'d>(
     model: &Model,
     data: &'d mut Data,
@@ -435,7 +671,7 @@ pub fn gravity_derivatives<'d>(
     check_vec("v", v, nv)?;
     check_vec("a", a, nv)?;
     update_placements(model, data, q);
-    gravity_chain::<3>(model, data, v, Some(a))?;
+    gravity_moments(model, data, v, a)?;
     check_out("g (gravity_derivatives result)", data.g.as_slice())?;
     check_out("dg (gravity_derivatives result)", data.dg.as_slice())?;
     check_out("ddg (gravity_derivatives result)", data.ddg.as_slice())?;
@@ -443,15 +679,17 @@ pub fn gravity_derivatives<'d>(
     Ok((&d.g, &d.dg, &d.ddg))
 }
 
-/// The gravity recursion up to order `N − 1` (N = 2: g, ġ; N = 3: g, ġ, g̈), placements
-/// already updated. Results in `data.g`, `data.dg` and (N = 3) `data.ddg`.
-#[allow(clippy::indexing_slicing)] // constant indices into fixed-size arrays only
-fn gravity_chain<const N: usize>(
-    model: &Model,
-    data: &mut Data,
-    v: &[f64],
-    a: Option<&[f64]>,
-) -> Result<()> {
+/// g, ġ, g̈ for [`gravity_derivatives`] (placements already updated) from the subtree first
+/// mass moments instead of spatial forces. The weight of the subtree of body `i` in frame `i`
+/// is the force `(hᵢ × γᵢ, mᵢγᵢ)`, with mᵢ its mass and hᵢ = Σⱼ mⱼcⱼ its first mass moment
+/// (cⱼ the centres of mass in frame `i`), so gᵢ = Sᵢᵀ of it: `uᵢ·(hᵢ × γᵢ)` for a revolute
+/// joint, `mᵢ uᵢ·γᵢ` for a prismatic one (DESIGN §3; the g of eq. (13) of
+/// 000_daacad520e10b47d.txt), and ġ, g̈ follow by the product rule from the component
+/// derivatives γ′, γ″ (forward, as in the module docs) and h′, h″ (backward: a revolute child
+/// adds `R[h, h′ + q̇ u×h, h″ + 2q̇ u×h′ + q̈ u×h + q̇² u×(u×h)]` and m·p to order 0, a
+/// prismatic one `R[h, h′ + m u q̇, h″ + m u q̈]` and m·p). Writes `data.g`, `data.dg`,
+/// `data.ddg`, `data.gd`, `data.mass_moments`, `data.subtree_mass`.
+fn gravity_moments(model: &Model, data: &mut Data, v: &[f64], a: &[f64]) -> Result<()> {
     let nj = model.njoints();
     *at_mut(&mut data.gd, 0)? = [
         root_acceleration(model).linear,
@@ -461,55 +699,66 @@ fn gravity_chain<const N: usize>(
     for i in 1..nj {
         let parent = *at(&model.parents, i)?;
         let kind = at(&model.kinds, i)?;
-        let x = *at(&data.li_m_i, i)?;
+        let rt = at(&data.li_m_i, i)?.rotation.transpose();
         let k = i - 1;
         let q1 = *at(v, k)?;
-        let q2 = match a {
-            Some(a) => *at(a, k)?,
-            None => 0.0,
-        };
-        let gp = *at(&data.gd, parent)?;
-        let rt = x.rotation.transpose();
-        let mut z = [Vec3::zeros(); N];
-        for (zk, gk) in z.iter_mut().zip(&gp) {
-            *zk = rt * gk;
-        }
-        let gi = gravity_chain_derivatives(kind, q1, q2, z);
+        let q2 = *at(a, k)?;
+        let [g0, g1, g2] = *at(&data.gd, parent)?;
+        let gi = gravity_chain_derivatives(kind, q1, q2, [rt * g0, rt * g1, rt * g2]);
+        *at_mut(&mut data.gd, i)? = gi;
         let inertia = at(&model.inertias, i)?;
-        let mut full = [Vec3::zeros(); 3];
-        let mut f = [Force::ZERO; 3];
-        for ((dst, fk), g) in full.iter_mut().zip(f.iter_mut()).zip(&gi) {
-            *dst = *g;
-            *fk = inertia.mul_motion(&Motion {
-                angular: Vec3::zeros(),
-                linear: *g,
-            });
-        }
-        *at_mut(&mut data.gd, i)? = full;
-        *at_mut(&mut data.fd, i)? = f;
+        *at_mut(&mut data.mass_moments, i)? =
+            [inertia.com * inertia.mass, Vec3::zeros(), Vec3::zeros()];
+        *at_mut(&mut data.subtree_mass, i)? = inertia.mass;
     }
     for i in (1..nj).rev() {
         let parent = *at(&model.parents, i)?;
         let kind = at(&model.kinds, i)?;
-        let fi = *at(&data.fd, i)?;
         let k = i - 1;
-        *at_mut(data.g.as_mut_slice(), k)? = project(kind, &fi[0]);
-        *at_mut(data.dg.as_mut_slice(), k)? = project(kind, &fi[1]);
-        if N > 2 {
-            *at_mut(data.ddg.as_mut_slice(), k)? = project(kind, &fi[2]);
-        }
+        let [h0, h1, h2] = *at(&data.mass_moments, i)?;
+        let m = *at(&data.subtree_mass, i)?;
+        let [y0, y1, y2] = *at(&data.gd, i)?;
+        let (g, dg, ddg) = match kind {
+            JointKind::Revolute { axis } => {
+                // u·(h × γ) = h·(γ × u).
+                let e0 = y0.cross(axis);
+                let e1 = y1.cross(axis);
+                let e2 = y2.cross(axis);
+                (
+                    h0.dot(&e0),
+                    h1.dot(&e0) + h0.dot(&e1),
+                    h2.dot(&e0) + 2.0 * h1.dot(&e1) + h0.dot(&e2),
+                )
+            }
+            JointKind::Prismatic { axis } => {
+                (m * axis.dot(&y0), m * axis.dot(&y1), m * axis.dot(&y2))
+            }
+        };
+        *at_mut(data.g.as_mut_slice(), k)? = g;
+        *at_mut(data.dg.as_mut_slice(), k)? = dg;
+        *at_mut(data.ddg.as_mut_slice(), k)? = ddg;
         if parent > 0 {
             let x = *at(&data.li_m_i, i)?;
             let q1 = *at(v, k)?;
-            let q2 = match a {
-                Some(a) => *at(a, k)?,
-                None => 0.0,
+            let q2 = *at(a, k)?;
+            let [k1, k2] = match kind {
+                JointKind::Revolute { axis } => {
+                    let uh0 = axis.cross(&h0);
+                    let uh1 = axis.cross(&h1);
+                    let uuh0 = axis.cross(&uh0);
+                    [
+                        h1 + uh0 * q1,
+                        h2 + uh1 * (2.0 * q1) + uh0 * q2 + uuh0 * (q1 * q1),
+                    ]
+                }
+                JointKind::Prismatic { axis } => [h1 + axis * (m * q1), h2 + axis * (m * q2)],
             };
-            let big = force_derivatives(kind, q1, q2, fi);
-            let fp = at_mut(&mut data.fd, parent)?;
-            for (dst, src) in fp.iter_mut().zip(big.iter()).take(N) {
-                dst.add_assign(&x.act_force(src));
-            }
+            let hp = at_mut(&mut data.mass_moments, parent)?;
+            let [p0, p1, p2] = hp;
+            *p0 += x.rotation * h0 + x.translation * m;
+            *p1 += x.rotation * k1;
+            *p2 += x.rotation * k2;
+            *at_mut(&mut data.subtree_mass, parent)? += m;
         }
     }
     Ok(())

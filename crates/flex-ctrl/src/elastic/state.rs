@@ -2,10 +2,7 @@
 //! model (1–2) of 000_daacad520e10b47d.txt derives from it: q̈ from the link equation (1)
 //! and q⁽³⁾ from its time derivative.
 
-use flex_dyn::{
-    Data, Model, cholesky, crba, gravity_derivatives, mass_solve_in_place, nonlinear_effects,
-    rnea_first_derivative,
-};
+use flex_dyn::{Data, Model, forward_dynamics, gravity_derivatives};
 use nalgebra::DVector;
 
 use crate::check::{at, check_input, check_output, izip, split_blocks};
@@ -64,8 +61,10 @@ impl ElasticState<'_> {
 
 /// The link acceleration q̈ = M(q)⁻¹(−c(q, q̇) − g(q) − D_q q̇ − τ_link) of the link equation
 /// ((22), (31), (44) of 000_daacad520e10b47d.txt, n-DoF), τ_link being the total
-/// flexibility torque on each joint. Leaves c + g in `data.nle`, M in `data.m` and its
-/// Cholesky factor in `data.chol`. Allocation free.
+/// flexibility torque on each joint: the forward dynamics of the rigid links
+/// ([`forward_dynamics`]: one RNEA, CRBA and Cholesky, argument checks once) under the joint
+/// torque −D_q q̇ − τ_link, which `qdd` holds on the way in. Leaves c + g in `data.tau`, M
+/// in `data.m` and its Cholesky factor in `data.chol`. Allocation free.
 pub(crate) fn link_acceleration(
     model: &Model,
     data: &mut Data,
@@ -75,20 +74,17 @@ pub(crate) fn link_acceleration(
     tau_link: &DVector<f64>,
     qdd: &mut DVector<f64>,
 ) -> Result<()> {
-    nonlinear_effects(model, data, q, dq)?;
-    for ((((out, nle), d), v), t) in qdd
+    for (((out, d), v), t) in qdd
         .as_mut_slice()
         .iter_mut()
-        .zip(data.nle.as_slice().iter())
         .zip(d_q.as_slice().iter())
         .zip(dq)
         .zip(tau_link.as_slice().iter())
     {
-        *out = -nle - d * v - t;
+        *out = -d * v - t;
     }
-    crba(model, data, q)?;
-    cholesky(model, data)?;
-    mass_solve_in_place(model, data, qdd.as_mut_slice())?;
+    let ddq = forward_dynamics(model, data, q, dq, qdd.as_slice())?;
+    qdd.copy_from(ddq);
     check_output("link acceleration", qdd)
 }
 
@@ -179,10 +175,8 @@ pub(crate) struct LinkWork {
     pub data: Data,
     /// q̈ from (1).
     pub qdd: DVector<f64>,
-    /// q⁽³⁾ from the time derivative of (1).
+    /// q⁽³⁾ from the time derivative of (1) (set by the laws' high-order pass).
     pub q3: DVector<f64>,
-    /// Kept at zero.
-    pub zeros: DVector<f64>,
     /// Flexibility torque on the links, K(q − θ).
     pub tau_link: DVector<f64>,
 }
@@ -195,7 +189,6 @@ impl LinkWork {
             data: Data::new(model),
             qdd: DVector::zeros(n),
             q3: DVector::zeros(n),
-            zeros: DVector::zeros(n),
             tau_link: DVector::zeros(n),
         }
     }
@@ -228,36 +221,5 @@ impl LinkWork {
             &self.tau_link,
             &mut self.qdd,
         )
-    }
-
-    /// q⁽³⁾ = M⁻¹(K(θ̇ − q̇) − D_q q̈ − [Ṁq̈ + ṅ]) from the time derivative of (1) without
-    /// spring damping (with D ≠ 0 q⁽³⁾ depends on θ̈, hence on τ; the laws calling this reject
-    /// such drives), where
-    /// Ṁq̈ + ṅ = τ̇_rnea(q, q̇, q̈, 0) (one first-order high-order RNEA pass). Call
-    /// [`Self::link_acceleration`] first. Overwrites `data.tau` with τ_rnea(q, q̇, q̈).
-    pub fn link_jerk(&mut self, robot: &ElasticRobot, s: &ElasticState<'_>) -> Result<()> {
-        let (model, drives) = (&robot.model, &robot.drives);
-        rnea_first_derivative(
-            model,
-            &mut self.data,
-            s.q,
-            s.dq,
-            self.qdd.as_slice(),
-            self.zeros.as_slice(),
-        )?;
-        for (((((out, k), d_q), (v, w)), a), d) in self
-            .q3
-            .as_mut_slice()
-            .iter_mut()
-            .zip(drives.stiffness().as_slice().iter())
-            .zip(drives.link_damping().as_slice().iter())
-            .zip(s.dq.iter().zip(s.dtheta))
-            .zip(self.qdd.as_slice().iter())
-            .zip(self.data.dtau.as_slice().iter())
-        {
-            *out = k * (w - v) - d_q * a - d;
-        }
-        mass_solve_in_place(model, &self.data, self.q3.as_mut_slice())?;
-        Ok(())
     }
 }
