@@ -8,7 +8,7 @@ use nalgebra::DVector;
 use crate::check::{check_input, check_output, getters};
 use crate::elastic::drives::ElasticDrives;
 use crate::elastic::gains::PdGains;
-use crate::elastic::state::{ElasticRobot, ElasticState, LinkWork};
+use crate::elastic::state::{ElasticRobot, ElasticState, Leave, LinkWork};
 use crate::error::Result;
 
 /// Dynamic gravity cancellation for elastic joints: τ = τ_g + τ₀ (12) with
@@ -64,7 +64,7 @@ impl GravityCancellation {
     }
 
     fn update(&mut self, s: &ElasticState<'_>) -> Result<()> {
-        self.work.link_acceleration(&self.robot, s)?;
+        self.work.link_acceleration(&self.robot, s, Leave::Acceleration)?;
         let (g, dg, ddg) = gravity_derivatives(
             &self.robot.model,
             &mut self.work.data,

@@ -2,7 +2,7 @@
 //! model (1–2) of 000_daacad520e10b47d.txt derives from it: q̈ from the link equation (1)
 //! and q⁽³⁾ from its time derivative.
 
-use flex_dyn::{Data, Model, forward_dynamics, gravity_derivatives};
+use flex_dyn::{Data, Model, forward_dynamics, forward_dynamics_crba, gravity_derivatives};
 use nalgebra::DVector;
 
 use crate::check::{at, check_input, check_output, izip, split_blocks};
@@ -59,20 +59,30 @@ impl ElasticState<'_> {
     }
 }
 
+/// What [`link_acceleration`] leaves in the workspace besides q̈.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Leave {
+    /// Only q̈ is needed: the O(n) articulated-body algorithm ([`forward_dynamics`]).
+    Acceleration,
+    /// The caller solves with M(q) again: RNEA, CRBA and Cholesky
+    /// ([`forward_dynamics_crba`]), leaving c + g in `data.tau`, M in `data.m` and its
+    /// Cholesky factor in `data.chol`.
+    MassFactor,
+}
+
 /// The link acceleration q̈ = M(q)⁻¹(−c(q, q̇) − g(q) − D_q q̇ − τ_link) of the link equation
 /// ((22), (31), (44) of 000_daacad520e10b47d.txt, n-DoF), τ_link being the total
-/// flexibility torque on each joint: the forward dynamics of the rigid links
-/// ([`forward_dynamics`]: one RNEA, CRBA and Cholesky, argument checks once) under the joint
-/// torque −D_q q̇ − τ_link, which `qdd` holds on the way in. Leaves c + g in `data.tau`, M
-/// in `data.m` and its Cholesky factor in `data.chol`. Allocation free.
+/// flexibility torque on each joint: the forward dynamics of the rigid links (argument
+/// checks once) under the joint torque −D_q q̇ − τ_link, which `qdd` holds on the way in;
+/// `leave` says whether M(q) and its factor are wanted afterwards. Allocation free.
 pub(crate) fn link_acceleration(
     model: &Model,
     data: &mut Data,
-    q: &[f64],
-    dq: &[f64],
+    (q, dq): (&[f64], &[f64]),
     d_q: &DVector<f64>,
     tau_link: &DVector<f64>,
     qdd: &mut DVector<f64>,
+    leave: Leave,
 ) -> Result<()> {
     for (((out, d), v), t) in qdd
         .as_mut_slice()
@@ -83,7 +93,10 @@ pub(crate) fn link_acceleration(
     {
         *out = -d * v - t;
     }
-    let ddq = forward_dynamics(model, data, q, dq, qdd.as_slice())?;
+    let ddq = match leave {
+        Leave::Acceleration => forward_dynamics(model, data, q, dq, qdd.as_slice())?,
+        Leave::MassFactor => forward_dynamics_crba(model, data, q, dq, qdd.as_slice())?,
+    };
     qdd.copy_from(ddq);
     check_output("link acceleration", qdd)
 }
@@ -129,11 +142,11 @@ impl GravityWork {
         link_acceleration(
             &self.model,
             &mut self.data,
-            q,
-            dq,
+            (q, dq),
             d_q,
             &self.tau_link,
             &mut self.qdd,
+            Leave::Acceleration,
         )?;
         gravity_derivatives(&self.model, &mut self.data, q, dq, self.qdd.as_slice())?;
         Ok(())
@@ -195,8 +208,14 @@ impl LinkWork {
 
     /// q̈ = M⁻¹(K(θ − q) + D(θ̇ − q̇) − c − g − D_q q̇), the link equation (1) (with the
     /// spring damping D of the 001 slides) solved for q̈ (through [`link_acceleration`] with
-    /// τ_link = K(q − θ) + D(q̇ − θ̇)); leaves the Cholesky factor of M(q) in `data.chol`.
-    pub fn link_acceleration(&mut self, robot: &ElasticRobot, s: &ElasticState<'_>) -> Result<()> {
+    /// τ_link = K(q − θ) + D(q̇ − θ̇)); with [`Leave::MassFactor`] it leaves the Cholesky
+    /// factor of M(q) in `data.chol`.
+    pub fn link_acceleration(
+        &mut self,
+        robot: &ElasticRobot,
+        s: &ElasticState<'_>,
+        leave: Leave,
+    ) -> Result<()> {
         let (model, drives) = (&robot.model, &robot.drives);
         for (t, (k, ds), (q, th), (v, w)) in izip!(
             self.tau_link.as_mut_slice().iter_mut(),
@@ -215,11 +234,11 @@ impl LinkWork {
         link_acceleration(
             model,
             &mut self.data,
-            s.q,
-            s.dq,
+            (s.q, s.dq),
             drives.link_damping(),
             &self.tau_link,
             &mut self.qdd,
+            leave,
         )
     }
 }

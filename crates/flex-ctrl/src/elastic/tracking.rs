@@ -25,7 +25,7 @@ use crate::check::{check_input, check_output, check_size, getters, izip};
 use crate::elastic::damped::DampedFeedforward;
 use crate::elastic::drives::ElasticDrives;
 use crate::elastic::gains::{FlGains, PdGains};
-use crate::elastic::state::{ElasticRobot, ElasticState, LinkWork};
+use crate::elastic::state::{ElasticRobot, ElasticState, Leave, LinkWork};
 use crate::error::{CtrlError, Result};
 
 /// A reference link trajectory sample q_d and its first four time derivatives (each size nv).
@@ -144,7 +144,7 @@ impl FeedbackLinearization {
         let n = self.nv();
         s.check(n)?;
         check_input("v", v, n)?;
-        self.work.link_acceleration(&self.robot, s)?;
+        self.work.link_acceleration(&self.robot, s, Leave::MassFactor)?;
         self.v.copy_from_slice(v);
         if self.gains.order() == 3 {
             return self.torque_third_order(s, None);
@@ -158,7 +158,7 @@ impl FeedbackLinearization {
         let n = self.nv();
         s.check(n)?;
         r.check(n)?;
-        self.work.link_acceleration(&self.robot, s)?;
+        self.work.link_acceleration(&self.robot, s, Leave::MassFactor)?;
         if self.gains.order() == 3 {
             return self.torque_third_order(s, Some(r));
         }
