@@ -7,7 +7,9 @@
 //! figures). Inputs: 64 states cycled, as the criterion benchmarks (`benches/`); a warm-up of
 //! a tenth of the calls (at least 10⁴) precedes the timed ones; each call is timed with two
 //! `Instant::now()` reads, whose own cost (measured and printed as `timer`) is included in
-//! every figure. The samples buffer is allocated before timing; the laws allocate nothing
+//! every figure (`LATENCY_ONLY=NAME` runs only the entries whose name contains NAME, e.g.
+//! to count instructions under `valgrind --tool=callgrind`). The samples buffer is
+//! allocated before timing; the laws allocate nothing
 //! (see the counting-allocator tests). `scripts/latency_table.py --worst-case FILE` turns
 //! the output (with the same-shape Pinocchio figures of `tools/pinocchio-bench/run`) into the
 //! README's worst-case table.
@@ -55,6 +57,11 @@ fn measure(
     samples: &mut Vec<u64>,
     mut f: impl FnMut(usize) -> Result<(), Box<dyn std::error::Error>>,
 ) -> Result<(), Box<dyn std::error::Error>> {
+    if let Ok(only) = std::env::var("LATENCY_ONLY")
+        && !name.contains(only.as_str())
+    {
+        return Ok(());
+    }
     for k in 0..(calls / 10).max(10_000) {
         f(k & 63)?;
     }
