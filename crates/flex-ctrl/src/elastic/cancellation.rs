@@ -64,7 +64,8 @@ impl GravityCancellation {
     }
 
     fn update(&mut self, s: &ElasticState<'_>) -> Result<()> {
-        self.work.link_acceleration(&self.robot, s, Leave::Acceleration)?;
+        self.work
+            .link_acceleration(&self.robot, s, Leave::Acceleration)?;
         let (g, dg, ddg) = gravity_derivatives(
             &self.robot.model,
             &mut self.work.data,

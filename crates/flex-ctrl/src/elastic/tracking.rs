@@ -144,7 +144,8 @@ impl FeedbackLinearization {
         let n = self.nv();
         s.check(n)?;
         check_input("v", v, n)?;
-        self.work.link_acceleration(&self.robot, s, Leave::MassFactor)?;
+        self.work
+            .link_acceleration(&self.robot, s, Leave::MassFactor)?;
         self.v.copy_from_slice(v);
         if self.gains.order() == 3 {
             return self.torque_third_order(s, None);
@@ -158,7 +159,8 @@ impl FeedbackLinearization {
         let n = self.nv();
         s.check(n)?;
         r.check(n)?;
-        self.work.link_acceleration(&self.robot, s, Leave::MassFactor)?;
+        self.work
+            .link_acceleration(&self.robot, s, Leave::MassFactor)?;
         if self.gains.order() == 3 {
             return self.torque_third_order(s, Some(r));
         }
