@@ -16,9 +16,6 @@
 //! the parent frame is done block-wise (rotation, then the shift by the joint offset), not by
 //! 6×6 products.
 
-#[cfg(not(feature = "std"))]
-use num_traits::Float;
-
 use nalgebra::DVector;
 
 use crate::algorithms::{internal, subspace, update_placements};
